@@ -1,0 +1,25 @@
+"""The ``driving`` domain: the paper's highway scenarios (pure-numpy simulation; highway-env
+only for the gymnasium environment and pictures)."""
+
+from __future__ import annotations
+
+from qlap_cli.hookspecs import hookimpl
+
+FEATURES = (
+    "speed_desirability",
+    "lane_alignment",
+    "off_road",
+    "cone_distance",
+    "car_distance",
+    "puddle_distance",
+)
+
+
+@hookimpl
+def register_domains(register):
+    register(
+        "driving",
+        "qlap_driving.domain:DrivingDomain",
+        features=FEATURES,
+        description="lanes, cones, puddles and other cars; the paper's C, CP, CPC-3, CPC-4",
+    )

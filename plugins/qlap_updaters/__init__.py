@@ -1,0 +1,89 @@
+"""Built-in learning rules: pHRI, masked pHRI, language-only, QuickLAP and baselines."""
+
+from __future__ import annotations
+
+import numpy as np
+
+from qlap_cli.hookspecs import hookimpl
+from qlap_cli.updaters import ATTENTION, FULL, UpdateInputs, Updater
+from qlap_updaters import rules
+
+
+def _map_params(x: UpdateInputs) -> dict[str, float]:
+    p = x.params
+    return {"alpha": p.alpha, "k": p.k, "eps_prior": p.eps_prior, "eps_var": p.eps_var, "p": p.p}
+
+
+def _phri(x: UpdateInputs) -> np.ndarray:
+    return rules.phri(x.dphi, x.params.rate("phri"))
+
+
+def _masked(x: UpdateInputs) -> np.ndarray:
+    return rules.masked(x.dphi, x.interpretation.gate, x.params.rate("masked"), x.params.eps_prior)
+
+
+def _language_only(x: UpdateInputs) -> np.ndarray:
+    i = x.interpretation
+    return rules.language_only(i.gate, i.confidence, i.mu, **_map_params(x))
+
+
+def _quicklap(x: UpdateInputs) -> np.ndarray:
+    i = x.interpretation
+    return rules.quicklap(x.dphi, i.gate, i.confidence, i.mu, cap=x.params.cap, **_map_params(x))
+
+
+def _quicklap_reference(x: UpdateInputs) -> np.ndarray:
+    i = x.interpretation
+    p = x.params
+    return rules.quicklap_reference(
+        x.dphi, i.gate, i.confidence, i.mu, alpha=p.alpha, k=p.k, eps=p.reference_eps, p=p.p
+    )
+
+
+def _oracle(x: UpdateInputs) -> np.ndarray:
+    return x.ground_truth - x.theta
+
+
+UPDATERS = (
+    Updater("phri", _phri, description="physical only: Δθ = lr·ΔΦ (learning.lr.phri)"),
+    Updater(
+        "masked",
+        _masked,
+        language=ATTENTION,
+        description="pHRI gated by LM_att: Δθ_i = lr(r_i+ε_prior)ΔΦ_i (learning.lr.masked)",
+    ),
+    Updater(
+        "language-only",
+        _language_only,
+        language=FULL,
+        description="QuickLAP without the physical term: Δθ_i = μ_i/(Λ_iσ²_i+1)",
+    ),
+    Updater(
+        "quicklap",
+        _quicklap,
+        language=FULL,
+        description="QuickLAP MAP update: Δθ_i = (σ²_iΔΦ_i + capped μ_i)/(Λ_iσ²_i+1)",
+    ),
+    Updater(
+        "no-context",
+        _language_only,
+        language=FULL,
+        context=False,
+        description="language-only, the interpreter given no ΔΦ (paper's No-Context baseline)",
+    ),
+    Updater(
+        "quicklap-reference",
+        _quicklap_reference,
+        language=FULL,
+        description="the authors' code: Δθ = r⊙(w_φΔΦ + w_μμ), 0/1 gate, no cap",
+    ),
+    Updater(
+        "oracle", _oracle, description="sets θ to the scenario's ground truth at the first update"
+    ),
+)
+
+
+@hookimpl
+def register_updaters(register):
+    for updater in UPDATERS:
+        register(updater.name, updater, description=updater.description)

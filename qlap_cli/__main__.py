@@ -1,0 +1,3 @@
+from qlap_cli.cli import main
+
+main()

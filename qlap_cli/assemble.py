@@ -1,0 +1,81 @@
+"""Builds the pieces a command needs from a scenario and the registered plugins."""
+
+from __future__ import annotations
+
+from importlib.resources import files
+from pathlib import Path
+from typing import Any
+
+from qlap_cli import plugins
+from qlap_cli.backends import LanguageBackend
+from qlap_cli.errors import PluginError, QlapError, ScenarioError
+from qlap_cli.scenario import Scenario, load_scenario
+from qlap_cli.updaters import Updater
+
+
+def resolve_scenario_path(spec: str | Path) -> Path:
+    """A scenario path as given, or a built-in one by short name (``driving/c``)."""
+    path = Path(spec)
+    if path.exists():
+        return path
+    name = str(spec).removesuffix(".yaml")
+    builtin = files("qlap_scenarios") / f"{name}.yaml"
+    if builtin.is_file():
+        return Path(str(builtin))
+    return path
+
+
+def scenario(spec: str | Path) -> Scenario:
+    """Load a scenario and check its domain is installed and has every listed feature."""
+    path = resolve_scenario_path(spec)
+    first = load_scenario(path)
+    registry = plugins.domains()
+    if first.domain not in registry:
+        choices = ", ".join(registry.names()) or "none installed"
+        raise ScenarioError(
+            path, "domain", f"unknown domain '{first.domain}'; choose from {choices}"
+        )
+    known = registry.get(first.domain).meta.get("features")
+    return load_scenario(path, known_features=known) if known else first
+
+
+def domain(scn: Scenario) -> Any:
+    """The scenario's simulation (imports the domain plugin's simulator on first use)."""
+    factory = plugins.domains().get(scn.domain).load()
+    build = getattr(factory, "from_scenario", factory)
+    return build(scn)
+
+
+def updater(name: str) -> Updater:
+    return plugins.updaters().get(name).load()
+
+
+def method_list(text: str) -> list[Updater]:
+    """``--methods phri,masked,quicklap`` as updaters, in order, each once."""
+    names = [n.strip() for n in text.split(",") if n.strip()]
+    if not names:
+        raise QlapError("--methods is empty; give a comma-separated list such as phri,quicklap")
+    registry = plugins.updaters()
+    out = []
+    for name in dict.fromkeys(names):
+        if name not in registry:
+            choices = ", ".join(registry.names())
+            raise QlapError(f"--methods: unknown updater '{name}'; choose from {choices}")
+        out.append(registry.get(name).load())
+    return out
+
+
+def backend(scn: Scenario | None, name: str | None = None, **settings: Any) -> LanguageBackend:
+    """The language backend named on the command line, else the scenario's ``llm.backend``."""
+    llm = scn.llm if scn is not None else None
+    chosen = name or (llm.backend if llm else "mock")
+    merged = {
+        "model": llm.model if llm else None,
+        "api_base": llm.api_base if llm else None,
+    }
+    merged.update({k: v for k, v in settings.items() if v is not None})
+    try:
+        factory = plugins.backends().get(chosen).load()
+    except PluginError as err:
+        raise QlapError(f"--backend: {err}") from None
+    return factory(**merged)

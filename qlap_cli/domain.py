@@ -1,0 +1,47 @@
+"""The interface a domain plugin gives the generic episode loop (:mod:`qlap_cli.episode`).
+
+A domain owns a world: the robot (the "ego") plus everything else in it. The loop never looks
+inside a world or an ego state; it only hands them back to the domain.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+
+@runtime_checkable
+class Domain(Protocol):
+    """A simulated task that the episode loop can drive.
+
+    ``role`` is ``"robot"`` for the learner's planner and ``"expert"`` for the simulated
+    human's; a domain may keep separate planner state (caches, warm starts) per role.
+    """
+
+    feature_names: tuple[str, ...]
+
+    def reset(self, seed: int) -> Any:
+        """The initial world for ``seed`` (all randomness of the world comes from it)."""
+
+    def plan(self, world: Any, weights: np.ndarray, *, role: str) -> np.ndarray:
+        """The control the MPC applies now, maximising weights·features over its horizon."""
+
+    def step(self, world: Any, control: np.ndarray) -> Any:
+        """The world one tick later, the ego driven by ``control`` (real dynamics)."""
+
+    def ego(self, world: Any) -> Any:
+        """The ego's state in ``world``."""
+
+    def with_ego(self, world: Any, ego: Any) -> Any:
+        """``world`` with the ego replaced by ``ego`` (for the robot's counterfactual plan)."""
+
+    def step_ego(self, ego: Any, control: np.ndarray) -> Any:
+        """The ego alone one tick later (the counterfactual rollout beside the human)."""
+
+    def features(self, world: Any) -> np.ndarray:
+        """Per-step feature vector the learner and the metrics see."""
+
+    def describe(self, world: Any) -> Mapping[str, float]:
+        """Scalar facts about the ego for the per-step trace (position, speed, heading, ...)."""

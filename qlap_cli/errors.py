@@ -1,0 +1,44 @@
+"""Errors a user can act on: each renders as one line naming what is wrong and the fix."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+
+class QlapError(Exception):
+    """Base class: the CLI prints ``str(err)`` on one line and exits non-zero."""
+
+
+class ScenarioError(QlapError):
+    """A scenario file is missing, unreadable or has a bad value in a named field."""
+
+    def __init__(self, path: Path | str | None, field: str | None, message: str) -> None:
+        self.path = path
+        self.field = field
+        self.message = message
+        where = str(path) if path is not None else "scenario"
+        if field:
+            where = f"{where}: {field}"
+        super().__init__(f"{where}: {message}")
+
+
+class PluginError(QlapError):
+    """A plugin registered something twice, or a name is not registered."""
+
+
+class MissingExtraError(QlapError):
+    """A plugin needs an optional dependency that is not installed."""
+
+    def __init__(self, what: str, module: str, extra: str) -> None:
+        super().__init__(
+            f"{what} needs the '{module}' package, which is not installed: "
+            f'run pip install -e ".[{extra}]"'
+        )
+
+
+class InterpretationError(QlapError):
+    """A language backend's reply could not be turned into a valid interpretation."""
+
+
+class BackendError(QlapError):
+    """A language backend failed to answer (network, key, server)."""

@@ -1,0 +1,97 @@
+"""What ``qlap parse`` reports: one interpretation and the Δθ every rule would apply to it."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+
+from qlap_cli.interpretation import Interpretation
+from qlap_cli.interpreter import Interpreter
+from qlap_cli.scenario import Scenario
+from qlap_cli.updaters import FULL, UpdateInputs, Updater
+
+#: Rules whose Δθ ``qlap parse`` shows, in this order (oracle needs no words, so it is left out).
+PARSE_METHODS = ("phri", "masked", "language-only", "quicklap", "quicklap-reference", "no-context")
+
+
+def explain(
+    scn: Scenario,
+    interpreter: Interpreter,
+    updaters: dict[str, Updater],
+    utterance: str,
+    dphi: np.ndarray,
+    weights: np.ndarray,
+) -> dict[str, Any]:
+    """Interpret ``utterance`` with and (for rules that withhold it) without ΔΦ, then apply each
+    rule in ``updaters``. The result is plain JSON-ready data."""
+    from qlap_updaters import rules
+
+    with_context = interpreter.interpret(utterance, dphi, weights, stages=FULL)
+    without_context: Interpretation | None = None
+    names = scn.feature_names
+    delta: dict[str, dict[str, float]] = {}
+    for name, upd in updaters.items():
+        interp = with_context
+        if upd.uses_language and not upd.context:
+            if without_context is None:
+                without_context = interpreter.interpret(utterance, None, weights, stages=FULL)
+            interp = without_context
+        inputs = UpdateInputs(
+            theta=weights,
+            dphi=dphi,
+            interpretation=interp if upd.uses_language else None,
+            params=scn.learning,
+            ground_truth=scn.ground_truth,
+        )
+        delta[name] = dict(zip(names, map(float, upd.delta(inputs)), strict=True))
+    p = scn.learning
+    w_phi, w_mu = rules.fusion_weights(
+        with_context.gate,
+        with_context.confidence,
+        alpha=p.alpha,
+        k=p.k,
+        eps_prior=p.eps_prior,
+        eps_var=p.eps_var,
+        p=p.p,
+    )
+    capped = rules.cap_mu(with_context.mu, dphi, p.cap)
+    out: dict[str, Any] = {
+        "scenario": scn.name,
+        "utterance": utterance,
+        "features": list(names),
+        "dphi": dict(zip(names, map(float, dphi), strict=True)),
+        "weights": dict(zip(names, map(float, weights), strict=True)),
+        **with_context.as_dict(names),
+        "mu_capped": dict(zip(names, map(float, capped), strict=True)),
+        "w_phi": dict(zip(names, map(float, w_phi), strict=True)),
+        "w_mu": dict(zip(names, map(float, w_mu), strict=True)),
+        "delta": delta,
+        "params": {
+            "alpha": p.alpha,
+            "k": p.k,
+            "eps_prior": p.eps_prior,
+            "eps_var": p.eps_var,
+            "p": p.p,
+            "cap": p.cap,
+            "reference_eps": p.reference_eps,
+            "lr": dict(p.lr),
+        },
+        "backend": dict(interpreter.backend.describe()),
+        "trace": _jsonable(with_context.trace),
+    }
+    if without_context is not None:
+        out["no_context"] = without_context.as_dict(names)
+    return out
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, list | tuple):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value

@@ -1,0 +1,43 @@
+"""The hooks a qlap plugin can implement. Argument names are API: never rename them."""
+
+from __future__ import annotations
+
+from pluggy import HookimplMarker, HookspecMarker
+
+hookspec = HookspecMarker("qlap")
+hookimpl = HookimplMarker("qlap")
+
+
+@hookspec
+def register_domains(register):
+    """Register simulated domains.
+
+    ``register(name, factory, *, features=(), extra=None, description="")``: ``factory`` is a
+    callable ``factory(scenario) -> Domain`` or a ``"module:attr"`` string imported on first use;
+    ``features`` lists the feature names the domain computes (checked when a scenario loads,
+    without importing the simulator); ``extra`` names the pip extra it needs.
+    """
+
+
+@hookspec
+def register_llm_backends(register):
+    """Register language backends.
+
+    ``register(name, factory, *, extra=None, description="")``: ``factory(**settings)`` returns
+    a :class:`qlap_cli.backends.LanguageBackend`; settings are ``model``, ``api_base`` and the
+    backend's own options.
+    """
+
+
+@hookspec
+def register_updaters(register):
+    """Register learning rules.
+
+    ``register(name, updater, *, description="")``: ``updater`` is a
+    :class:`qlap_cli.updaters.Updater`.
+    """
+
+
+@hookspec
+def register_commands(app):
+    """Add commands to the ``qlap`` typer app (``@app.command()`` or ``app.add_typer``)."""

@@ -1,0 +1,80 @@
+"""Runs a language backend's two stages (LM_att, then LM_pref given the gate) and validates
+everything it returns."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+
+from qlap_cli.backends import LanguageBackend
+from qlap_cli.interpretation import (
+    MU_LIMIT,
+    Interpretation,
+    InterpretationRequest,
+    validate_vector,
+)
+from qlap_cli.scenario import FeatureSpec
+from qlap_cli.updaters import ATTENTION, FULL
+
+
+class Interpreter:
+    """Interprets utterances for one feature set with one backend."""
+
+    def __init__(
+        self, backend: LanguageBackend, features: Sequence[FeatureSpec], environment: str = ""
+    ) -> None:
+        self.backend = backend
+        self.features = tuple(features)
+        self.environment = environment
+        self.names = tuple(f.name for f in self.features)
+
+    def interpret(
+        self,
+        utterance: str,
+        dphi: np.ndarray | None,
+        weights: np.ndarray,
+        *,
+        stages: str = FULL,
+    ) -> Interpretation:
+        """Gate, confidence and shift for ``utterance``; ``dphi=None`` withholds the context.
+
+        With ``stages="attention"`` only LM_att is asked; confidence and shift are then zero.
+        Raises :class:`~qlap_cli.errors.InterpretationError` on a reply that fails validation.
+        """
+        if stages not in (ATTENTION, FULL):
+            raise ValueError(f"stages must be {ATTENTION!r} or {FULL!r}")
+        request = InterpretationRequest(
+            utterance=utterance,
+            features=self.features,
+            dphi=None if dphi is None else np.asarray(dphi, dtype=float),
+            weights=np.asarray(weights, dtype=float),
+            environment=self.environment,
+        )
+        attention = self.backend.attend(request)
+        gate = validate_vector(
+            _plain(attention.values.get("gate")), self.names, "gate", low=0, high=1
+        )
+        trace = {"attention": dict(attention.trace)}
+        if stages == ATTENTION:
+            zeros = np.zeros(len(self.names))
+            return Interpretation(gate=gate, confidence=zeros, mu=zeros.copy(), trace=trace)
+        preference = self.backend.prefer(
+            InterpretationRequest(**{**request.__dict__, "gate": gate})
+        )
+        values = preference.values
+        confidence = validate_vector(
+            _plain(values.get("confidence")), self.names, "confidence", low=0, high=1
+        )
+        mu = validate_vector(
+            _plain(values.get("mu")), self.names, "mu", low=-MU_LIMIT, high=MU_LIMIT
+        )
+        trace["preference"] = dict(preference.trace)
+        return Interpretation(gate=gate, confidence=confidence, mu=mu, trace=trace)
+
+
+def _plain(value):
+    """numpy arrays and scalars as plain Python lists/floats, so validation sees one type."""
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    return value

@@ -1,0 +1,371 @@
+"""Scenario files: YAML in, a validated, immutable :class:`Scenario` out.
+
+The core validates everything every domain shares (features, weights, learning parameters,
+episode windows, language settings). The domain-specific ``simulation:`` block is kept as a
+plain mapping and validated by the domain plugin when a simulation is built, so reading a
+scenario never imports a simulator.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from qlap_cli.errors import ScenarioError
+
+SCHEMA_VERSION = 1
+
+TOP_LEVEL_KEYS = {
+    "schema_version": "the scenario format version (1)",
+    "name": "short name, e.g. C",
+    "title": "human-readable title",
+    "domain": "domain plugin name, e.g. driving",
+    "environment": "one-paragraph environment description given to the language model",
+    "seed": "default seed",
+    "utterance": "default utterance of the simulated human",
+    "utterances": "list of utterances for sweeps",
+    "features": "list of features (name, description, words, hazard)",
+    "weights": "initial, ground_truth and optional demonstrator weights",
+    "learning": "update-rule parameters",
+    "episode": "steps and intervention windows",
+    "llm": "language backend settings",
+    "simulation": "domain-specific simulation settings",
+    "notes": "free text",
+}
+FEATURE_KEYS = ("name", "description", "words", "hazard")
+WEIGHT_KEYS = ("initial", "ground_truth", "demonstrator")
+LLM_KEYS = ("backend", "model", "api_base")
+
+
+@dataclass(frozen=True)
+class FeatureSpec:
+    """What a feature means, in words a person and a language model can use.
+
+    ``hazard`` marks features that measure distance to something to keep away from: a larger
+    weight makes the robot keep further away.
+    """
+
+    name: str
+    description: str
+    words: tuple[str, ...] = ()
+    hazard: bool = False
+
+
+@dataclass(frozen=True)
+class LearningParams:
+    """Parameters of the update rules (paper Appendix A defaults).
+
+    ``lr`` holds per-method learning rates (``phri``, ``masked``); ``reference_eps`` is the
+    single epsilon the authors' code uses inside its confidence term.
+    """
+
+    alpha: float = 1.0
+    k: float = 1.2
+    eps_prior: float = 1e-6
+    eps_var: float = 1e-3
+    p: float = 2.0
+    cap: float = 5.0
+    reference_eps: float = 1e-4
+    lr: Mapping[str, float] = field(default_factory=lambda: {"phri": 1.0, "masked": 1.0})
+
+    def rate(self, method: str) -> float:
+        """The learning rate of ``method``, falling back to ``alpha``."""
+        return float(self.lr.get(method, self.alpha))
+
+    def as_dict(self) -> dict[str, Any]:
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "lr"}
+        out["lr"] = dict(self.lr)
+        return out
+
+
+@dataclass(frozen=True)
+class EpisodeSpec:
+    """Length of an episode and its intervention windows (1-based, inclusive steps)."""
+
+    steps: int = 440
+    windows: tuple[tuple[int, int], ...] = ((45, 55), (85, 95), (125, 135), (165, 175))
+
+
+@dataclass(frozen=True)
+class LLMSpec:
+    backend: str = "mock"
+    model: str | None = None
+    api_base: str | None = None
+
+
+@dataclass(frozen=True)
+class Scenario:
+    path: Path | None
+    name: str
+    title: str
+    domain: str
+    environment: str
+    seed: int
+    utterance: str
+    utterances: tuple[str, ...]
+    features: tuple[FeatureSpec, ...]
+    initial_weights: np.ndarray
+    ground_truth: np.ndarray
+    demonstrator: np.ndarray
+    learning: LearningParams
+    episode: EpisodeSpec
+    llm: LLMSpec
+    simulation: Mapping[str, Any]
+
+    @property
+    def feature_names(self) -> tuple[str, ...]:
+        return tuple(f.name for f in self.features)
+
+    def error(self, field_name: str, message: str) -> ScenarioError:
+        """A :class:`ScenarioError` that names this scenario's file and ``field_name``."""
+        return ScenarioError(self.path, field_name, message)
+
+    def weights_dict(self, weights: np.ndarray) -> dict[str, float]:
+        return {n: float(w) for n, w in zip(self.feature_names, weights, strict=True)}
+
+
+def load_scenario(path: str | Path, *, known_features: Sequence[str] | None = None) -> Scenario:
+    """Read and validate a scenario file.
+
+    ``known_features`` (the domain's feature names) makes a feature the domain does not have an
+    error at load time.
+    """
+    path = Path(path)
+    if not path.exists():
+        raise ScenarioError(path, None, "no such file; pass the path of a scenario .yaml")
+    try:
+        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+    except yaml.YAMLError as err:
+        mark = getattr(err, "problem_mark", None)
+        where = f"line {mark.line + 1}" if mark is not None else None
+        raise ScenarioError(
+            path, where, f"not valid YAML ({getattr(err, 'problem', err)})"
+        ) from None
+    except (OSError, UnicodeDecodeError) as err:
+        raise ScenarioError(path, None, f"cannot read the file ({err})") from None
+    return parse_scenario(raw, path=path, known_features=known_features)
+
+
+def parse_scenario(
+    raw: Any, *, path: Path | None = None, known_features: Sequence[str] | None = None
+) -> Scenario:
+    """Validate an already-parsed YAML mapping (see :func:`load_scenario`)."""
+    v = _Validator(path)
+    top = v.mapping(raw, None)
+    v.no_unknown_keys(top, TOP_LEVEL_KEYS, None)
+    version = top.get("schema_version", SCHEMA_VERSION)
+    if version != SCHEMA_VERSION:
+        raise v.error("schema_version", f"is {version!r}; this qlap reads version {SCHEMA_VERSION}")
+
+    features = v.features(v.required(top, "features"), known_features)
+    names = tuple(f.name for f in features)
+    weights = v.mapping(v.required(top, "weights"), "weights")
+    v.no_unknown_keys(weights, WEIGHT_KEYS, "weights")
+    initial = v.weight_vector(v.required(weights, "initial", "weights"), names, "weights.initial")
+    truth_raw = v.required(weights, "ground_truth", "weights")
+    truth = v.weight_vector(truth_raw, names, "weights.ground_truth")
+    demo = truth
+    if weights.get("demonstrator") is not None:
+        demo = v.weight_vector(weights["demonstrator"], names, "weights.demonstrator")
+
+    episode = v.episode(top.get("episode", {}))
+    utterances = tuple(v.string_list(top.get("utterances", []), "utterances"))
+    utterance = v.string(top.get("utterance", utterances[0] if utterances else ""), "utterance")
+    if not utterance.strip():
+        raise v.error("utterance", "is missing or empty; give the simulated human's words")
+    simulation = top.get("simulation", {})
+    v.mapping(simulation, "simulation")
+    return Scenario(
+        path=path,
+        name=v.string(top.get("name", path.stem if path else "scenario"), "name"),
+        title=v.string(top.get("title", top.get("name", "")), "title"),
+        domain=v.string(v.required(top, "domain"), "domain"),
+        environment=v.string(top.get("environment", ""), "environment"),
+        seed=v.integer(top.get("seed", 0), "seed", minimum=0),
+        utterance=utterance,
+        utterances=utterances or (utterance,),
+        features=features,
+        initial_weights=initial,
+        ground_truth=truth,
+        demonstrator=demo,
+        learning=v.learning(top.get("learning", {})),
+        episode=episode,
+        llm=v.llm(top.get("llm", {})),
+        simulation=simulation,
+    )
+
+
+class _Validator:
+    """Small helpers that raise :class:`ScenarioError` naming the file and field."""
+
+    def __init__(self, path: Path | None) -> None:
+        self.path = path
+
+    def error(self, field_name: str | None, message: str) -> ScenarioError:
+        return ScenarioError(self.path, field_name, message)
+
+    def required(self, mapping: Mapping[str, Any], key: str, parent: str | None = None) -> Any:
+        if key not in mapping or mapping[key] is None:
+            name = f"{parent}.{key}" if parent else key
+            raise self.error(name, "is required but missing")
+        return mapping[key]
+
+    def mapping(self, value: Any, name: str | None) -> Mapping[str, Any]:
+        if not isinstance(value, Mapping):
+            raise self.error(name, f"must be a mapping of keys to values, not {_kind(value)}")
+        return value
+
+    def no_unknown_keys(self, mapping: Mapping[str, Any], allowed, name: str | None) -> None:
+        for key in mapping:
+            if key not in allowed:
+                where = f"{name}.{key}" if name else str(key)
+                raise self.error(where, f"unknown key; expected one of {', '.join(allowed)}")
+
+    def string(self, value: Any, name: str) -> str:
+        if not isinstance(value, str):
+            raise self.error(name, f"must be text, not {_kind(value)}")
+        return value
+
+    def string_list(self, value: Any, name: str) -> list[str]:
+        if not isinstance(value, list):
+            raise self.error(name, f"must be a list of text, not {_kind(value)}")
+        return [self.string(item, f"{name}[{i}]") for i, item in enumerate(value)]
+
+    def number(self, value: Any, name: str, *, minimum: float | None = None) -> float:
+        if isinstance(value, bool) or not isinstance(value, int | float):
+            raise self.error(name, f"must be a number, not {_kind(value)}")
+        if not math.isfinite(value):
+            raise self.error(name, f"must be a finite number, not {value}")
+        if minimum is not None and value < minimum:
+            raise self.error(name, f"must be at least {minimum}, not {value}")
+        return float(value)
+
+    def integer(self, value: Any, name: str, *, minimum: int | None = None) -> int:
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise self.error(name, f"must be a whole number, not {_kind(value)}")
+        if minimum is not None and value < minimum:
+            raise self.error(name, f"must be at least {minimum}, not {value}")
+        return value
+
+    def features(self, value: Any, known: Sequence[str] | None) -> tuple[FeatureSpec, ...]:
+        if not isinstance(value, list) or not value:
+            raise self.error("features", "must be a non-empty list of features")
+        specs: list[FeatureSpec] = []
+        for i, item in enumerate(value):
+            where = f"features[{i}]"
+            item = self.mapping(item, where)
+            self.no_unknown_keys(item, FEATURE_KEYS, where)
+            name = self.string(self.required(item, "name", where), f"{where}.name")
+            if known is not None and name not in known:
+                raise self.error(
+                    f"{where}.name",
+                    f"feature '{name}' is not one this domain has; choose from {', '.join(known)}",
+                )
+            if any(s.name == name for s in specs):
+                raise self.error(f"{where}.name", f"feature '{name}' is listed twice")
+            hazard = item.get("hazard", False)
+            if not isinstance(hazard, bool):
+                raise self.error(f"{where}.hazard", f"must be true or false, not {_kind(hazard)}")
+            specs.append(
+                FeatureSpec(
+                    name=name,
+                    description=self.string(item.get("description", ""), f"{where}.description"),
+                    words=tuple(self.string_list(item.get("words", []), f"{where}.words")),
+                    hazard=hazard,
+                )
+            )
+        return tuple(specs)
+
+    def weight_vector(self, value: Any, names: tuple[str, ...], name: str) -> np.ndarray:
+        if isinstance(value, Mapping):
+            for key in value:
+                if key not in names:
+                    raise self.error(
+                        f"{name}.{key}", f"is not a feature of this scenario ({', '.join(names)})"
+                    )
+            missing = [n for n in names if n not in value]
+            if missing:
+                raise self.error(name, f"has no weight for {', '.join(missing)}")
+            items = [self.number(value[n], f"{name}.{n}") for n in names]
+        elif isinstance(value, list):
+            if len(value) != len(names):
+                raise self.error(
+                    name, f"has {len(value)} weights but the scenario has {len(names)} features"
+                )
+            items = [self.number(x, f"{name}[{i}]") for i, x in enumerate(value)]
+        else:
+            raise self.error(name, f"must map each feature to a number, not {_kind(value)}")
+        return np.array(items, dtype=float)
+
+    def learning(self, value: Any) -> LearningParams:
+        value = self.mapping(value, "learning")
+        allowed = [f.name for f in fields(LearningParams)]
+        self.no_unknown_keys(value, allowed, "learning")
+        kwargs: dict[str, Any] = {}
+        for key, item in value.items():
+            if key == "lr":
+                lr = self.mapping(item, "learning.lr")
+                kwargs["lr"] = {
+                    str(m): self.number(x, f"learning.lr.{m}", minimum=0.0) for m, x in lr.items()
+                }
+            else:
+                kwargs[key] = self.number(item, f"learning.{key}", minimum=0.0)
+        params = LearningParams(**kwargs)
+        if params.alpha <= 0:
+            raise self.error("learning.alpha", "must be positive")
+        return params
+
+    def episode(self, value: Any) -> EpisodeSpec:
+        value = self.mapping(value, "episode")
+        self.no_unknown_keys(value, ("steps", "windows"), "episode")
+        default = EpisodeSpec()
+        steps = self.integer(value.get("steps", default.steps), "episode.steps", minimum=1)
+        raw_windows = value.get("windows", [list(w) for w in default.windows])
+        if not isinstance(raw_windows, list) or not raw_windows:
+            raise self.error("episode.windows", "must be a non-empty list of [start, end] steps")
+        windows: list[tuple[int, int]] = []
+        for i, w in enumerate(raw_windows):
+            where = f"episode.windows[{i}]"
+            if not isinstance(w, list) or len(w) != 2:
+                raise self.error(where, "must be a pair [start, end] of 1-based steps")
+            start = self.integer(w[0], f"{where}[0]", minimum=1)
+            end = self.integer(w[1], f"{where}[1]", minimum=start)
+            if end + 1 > steps:
+                raise self.error(
+                    where,
+                    f"ends at step {end}, but the update after it needs step {end + 1} "
+                    f"and the episode has {steps} steps",
+                )
+            if windows and start <= windows[-1][1] + 1:
+                raise self.error(where, "must start after the previous window's update step")
+            windows.append((start, end))
+        return EpisodeSpec(steps=steps, windows=tuple(windows))
+
+    def llm(self, value: Any) -> LLMSpec:
+        value = self.mapping(value, "llm")
+        self.no_unknown_keys(value, LLM_KEYS, "llm")
+        out = {}
+        for key in LLM_KEYS:
+            if value.get(key) is not None:
+                out[key] = self.string(value[key], f"llm.{key}")
+        return LLMSpec(**out)
+
+
+def _kind(value: Any) -> str:
+    if value is None:
+        return "nothing"
+    if isinstance(value, bool):
+        return f"the boolean {value}"
+    if isinstance(value, str):
+        return f"the text {value!r}"
+    if isinstance(value, list):
+        return "a list"
+    if isinstance(value, Mapping):
+        return "a mapping"
+    return f"{type(value).__name__} {value!r}"

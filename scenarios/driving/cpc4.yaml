@@ -1,0 +1,59 @@
+schema_version: 1
+name: CPC-4
+title: "4-lane Cone + Puddle + Cars (CPC-4)"
+domain: driving
+environment: "A straight four-lane road with many traffic cones, several puddles, and four other cars driving north at constant speeds. The robot car drives north in the third lane from the left."
+seed: 674346514
+utterance: "Steer clear of the cone."
+utterances:
+  - "Be careful."
+  - "Watch out for that thing."
+  - "Stay away from that thing."
+  - "Avoid the obstacle."
+  - "Stay away from construction zones."
+  - "Steer clear of the cone."
+features:
+  - name: speed_desirability
+    description: "How close the car's speed is to the desired speed limit: 1 at the limit, falling off parabolically either side."
+    words: [speed, speeding, fast, faster, slow, slower, slow down, speed up, hurry, speed limit, quick, quickly]
+    hazard: false
+  - name: lane_alignment
+    description: "How well the car stays centered in its lane: 1 on a lane center, falling towards 0 at the lane boundary."
+    words: [lane, lanes, centered, center, centre, middle, line, lines, swerve, weave]
+    hazard: false
+  - name: off_road
+    description: "Penalty for driving off the road: 1 while the car is within the road boundaries, lower the further it leaves them."
+    words: [road, off-road, off road, edge, shoulder, curb, kerb, grass, ditch]
+    hazard: false
+  - name: cone_distance
+    description: "Safe distance from traffic cones: 1 when the car is far from every cone, towards 0 when it gets very close to one."
+    words: [cone, cones, traffic cone, traffic cones, construction, construction zone, construction zones, roadwork, roadworks, road works, pylon, pylons]
+    hazard: true
+  - name: car_distance
+    description: "Safe distance from other vehicles: 1 when the car is far from other vehicles, towards 0 when it gets very close to one."
+    words: [car, cars, vehicle, vehicles, traffic, truck, other driver, tailgate, tailgating]
+    hazard: true
+  - name: puddle_distance
+    description: "Safe distance from puddles: 1 when the car is far from every puddle, towards 0 when it drives close to or through one."
+    words: [puddle, puddles, water, wet, splash, pothole, potholes]
+    hazard: true
+weights:
+  initial: {speed_desirability: 15.0, lane_alignment: 2.5, off_road: 20.0, cone_distance: 1.0, car_distance: 50.0, puddle_distance: 3.0}
+  ground_truth: {speed_desirability: 15.0, lane_alignment: 2.5, off_road: 20.0, cone_distance: 40.0, car_distance: 50.0, puddle_distance: 3.0}
+learning:
+  alpha: 1.0
+  k: 1.2
+  eps_prior: 1.0e-6
+  eps_var: 1.0e-3
+  p: 2.0
+  cap: 5.0
+  reference_eps: 1.0e-4
+  lr:
+    # The authors' code runs pHRI at 0.5 (paper and README say 1.0); 0.5 reproduces their table.
+    phri: 0.5
+    masked: 1.0
+episode:
+  steps: 440
+  windows: [[45, 55], [85, 95], [125, 135], [165, 175]]
+llm:
+  backend: mock

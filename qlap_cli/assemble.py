@@ -8,7 +8,7 @@ from typing import Any
 
 from qlap_cli import plugins
 from qlap_cli.backends import LanguageBackend
-from qlap_cli.errors import PluginError, QlapError, ScenarioError
+from qlap_cli.errors import PluginError, QlapError
 from qlap_cli.scenario import Scenario, load_scenario
 from qlap_cli.updaters import Updater
 
@@ -27,16 +27,15 @@ def resolve_scenario_path(spec: str | Path) -> Path:
 
 def scenario(spec: str | Path) -> Scenario:
     """Load a scenario and check its domain is installed and has every listed feature."""
-    path = resolve_scenario_path(spec)
-    first = load_scenario(path)
     registry = plugins.domains()
-    if first.domain not in registry:
-        choices = ", ".join(registry.names()) or "none installed"
-        raise ScenarioError(
-            path, "domain", f"unknown domain '{first.domain}'; choose from {choices}"
-        )
-    known = registry.get(first.domain).meta.get("features")
-    return load_scenario(path, known_features=known) if known else first
+
+    def features_of(name: str) -> tuple[str, ...] | None:
+        if name not in registry:
+            choices = ", ".join(registry.names()) or "none installed"
+            raise ValueError(f"unknown domain '{name}'; choose from {choices}")
+        return registry.get(name).meta.get("features")
+
+    return load_scenario(resolve_scenario_path(spec), domain_features=features_of)
 
 
 def domain(scn: Scenario) -> Any:
@@ -48,6 +47,22 @@ def domain(scn: Scenario) -> Any:
 
 def updater(name: str) -> Updater:
     return plugins.updaters().get(name).load()
+
+
+def updater_option(name: str, flag: str) -> Updater:
+    """The updater a command-line flag names, or a one-line error listing the choices."""
+    try:
+        return updater(name)
+    except PluginError as err:
+        raise QlapError(f"{flag}: {err}") from None
+
+
+def render(domain: Any, result: Any, path: Path) -> None:
+    """Draw ``result`` with the domain's renderer, if it has one."""
+    draw = getattr(domain, "render", None)
+    if draw is None:
+        raise QlapError(f"--render: the {type(domain).__name__} domain cannot draw pictures")
+    draw(result, path)
 
 
 def method_list(text: str) -> list[Updater]:

@@ -9,6 +9,7 @@ import numpy as np
 from qlap_cli.interpretation import Interpretation
 from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import Scenario
+from qlap_cli.serialize import jsonable
 from qlap_cli.updaters import FULL, UpdateInputs, Updater
 
 #: Rules whose Δθ ``qlap parse`` shows, in this order (oracle needs no words, so it is left out).
@@ -78,20 +79,8 @@ def explain(
             "lr": dict(p.lr),
         },
         "backend": dict(interpreter.backend.describe()),
-        "trace": _jsonable(with_context.trace),
+        "trace": jsonable(with_context.trace),
     }
     if without_context is not None:
         out["no_context"] = without_context.as_dict(names)
     return out
-
-
-def _jsonable(value: Any) -> Any:
-    if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
-    if isinstance(value, list | tuple):
-        return [_jsonable(v) for v in value]
-    if isinstance(value, np.ndarray):
-        return value.tolist()
-    if isinstance(value, np.generic):
-        return value.item()
-    return value

@@ -9,7 +9,7 @@ scenario never imports a simulator.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
@@ -130,11 +130,15 @@ class Scenario:
         return {n: float(w) for n, w in zip(self.feature_names, weights, strict=True)}
 
 
-def load_scenario(path: str | Path, *, known_features: Sequence[str] | None = None) -> Scenario:
+FeatureLookup = Callable[[str], Sequence[str] | None]
+
+
+def load_scenario(path: str | Path, *, domain_features: FeatureLookup | None = None) -> Scenario:
     """Read and validate a scenario file.
 
-    ``known_features`` (the domain's feature names) makes a feature the domain does not have an
-    error at load time.
+    ``domain_features(domain)`` gives the feature names a domain computes (or ``None`` if it does
+    not say); a listed feature the domain does not have is then an error at load time. It may
+    raise ``ValueError`` for an unknown domain.
     """
     path = Path(path)
     if not path.exists():
@@ -149,11 +153,11 @@ def load_scenario(path: str | Path, *, known_features: Sequence[str] | None = No
         ) from None
     except (OSError, UnicodeDecodeError) as err:
         raise ScenarioError(path, None, f"cannot read the file ({err})") from None
-    return parse_scenario(raw, path=path, known_features=known_features)
+    return parse_scenario(raw, path=path, domain_features=domain_features)
 
 
 def parse_scenario(
-    raw: Any, *, path: Path | None = None, known_features: Sequence[str] | None = None
+    raw: Any, *, path: Path | None = None, domain_features: FeatureLookup | None = None
 ) -> Scenario:
     """Validate an already-parsed YAML mapping (see :func:`load_scenario`)."""
     v = _Validator(path)
@@ -163,7 +167,14 @@ def parse_scenario(
     if version != SCHEMA_VERSION:
         raise v.error("schema_version", f"is {version!r}; this qlap reads version {SCHEMA_VERSION}")
 
-    features = v.features(v.required(top, "features"), known_features)
+    domain = v.string(v.required(top, "domain"), "domain")
+    known = None
+    if domain_features is not None:
+        try:
+            known = domain_features(domain)
+        except ValueError as err:
+            raise v.error("domain", str(err)) from None
+    features = v.features(v.required(top, "features"), known)
     names = tuple(f.name for f in features)
     weights = v.mapping(v.required(top, "weights"), "weights")
     v.no_unknown_keys(weights, WEIGHT_KEYS, "weights")
@@ -185,7 +196,7 @@ def parse_scenario(
         path=path,
         name=v.string(top.get("name", path.stem if path else "scenario"), "name"),
         title=v.string(top.get("title", top.get("name", "")), "title"),
-        domain=v.string(v.required(top, "domain"), "domain"),
+        domain=domain,
         environment=v.string(top.get("environment", ""), "environment"),
         seed=v.integer(top.get("seed", 0), "seed", minimum=0),
         utterance=utterance,

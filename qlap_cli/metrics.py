@@ -1,0 +1,28 @@
+"""How close learned weights are to the truth, and what the learner's driving cost."""
+
+from __future__ import annotations
+
+import numpy as np
+
+
+def normalised(weights: np.ndarray) -> np.ndarray:
+    """``weights / ‖weights‖``; a zero vector is returned as it is (as the authors' code does)."""
+    weights = np.asarray(weights, dtype=float)
+    norm = np.linalg.norm(weights)
+    return weights / norm if norm > 0 else weights
+
+
+def nmse(weights: np.ndarray, truth: np.ndarray) -> float:
+    """Σ_i (θ̂_i/‖θ̂‖ − θ*_i/‖θ*‖)²: the sum form the paper's tables report."""
+    return float(np.sum((normalised(weights) - normalised(truth)) ** 2))
+
+
+def nmse_mean(weights: np.ndarray, truth: np.ndarray) -> float:
+    """The same divided by the number of features, as the paper's text defines NMSE."""
+    return nmse(weights, truth) / len(np.asarray(truth))
+
+
+def regret(truth: np.ndarray, oracle_features: np.ndarray, learner_features: np.ndarray) -> float:
+    """θ*·ΣΦ(oracle) − θ*·ΣΦ(learner), the per-step features summed over the whole episode."""
+    truth = np.asarray(truth, dtype=float)
+    return float(truth @ np.sum(oracle_features, axis=0) - truth @ np.sum(learner_features, axis=0))

@@ -1,0 +1,181 @@
+"""One closed-loop episode of a scenario with one learning rule: the library behind ``qlap run``.
+
+The runner joins the generic episode loop, the interpreter and an updater. A language reply
+that fails validation never stops an episode: that correction falls back to the physical-only
+step α·ΔΦ and the reason is recorded.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from qlap_cli import metrics
+from qlap_cli.backends import LanguageBackend
+from qlap_cli.episode import Episode, run_episode
+from qlap_cli.errors import BackendError, InterpretationError
+from qlap_cli.interpreter import Interpreter
+from qlap_cli.scenario import Scenario
+from qlap_cli.serialize import jsonable
+from qlap_cli.updaters import UpdateInputs, Updater
+
+
+@dataclass
+class RunResult:
+    """Everything one episode produced, JSON-ready through :meth:`as_dict`."""
+
+    scenario: Scenario
+    method: str
+    backend: dict[str, Any]
+    utterance: str | None
+    seed: int
+    episode: Episode
+    interpretations: list[dict[str, Any] | None]
+    fallbacks: list[dict[str, Any]]
+    wall_s: float
+    regret: float | None = None
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def final_weights(self) -> np.ndarray:
+        return np.asarray(self.episode.final_weights, dtype=float)
+
+    @property
+    def nmse_per_update(self) -> list[float]:
+        truth = self.scenario.ground_truth
+        return [metrics.nmse(w, truth) for w in self.episode.weights_per_update]
+
+    def as_dict(self) -> dict[str, Any]:
+        scn = self.scenario
+        names = scn.feature_names
+        truth = scn.ground_truth
+        out = {
+            "scenario": scn.name,
+            "scenario_path": str(scn.path) if scn.path else None,
+            "domain": scn.domain,
+            "method": self.method,
+            "backend": self.backend,
+            "utterance": self.utterance,
+            "seed": self.seed,
+            "features": list(names),
+            "weights_initial": scn.weights_dict(scn.initial_weights),
+            "ground_truth": scn.weights_dict(truth),
+            "weights_per_update": [list(map(float, w)) for w in self.episode.weights_per_update],
+            "dphi_per_update": [list(map(float, d)) for d in self.episode.dphi],
+            "final_weights": scn.weights_dict(self.final_weights),
+            "nmse": metrics.nmse(self.final_weights, truth),
+            "nmse_mean": metrics.nmse_mean(self.final_weights, truth),
+            "nmse_per_update": self.nmse_per_update,
+            "interpretations": jsonable(self.interpretations),
+            "fallbacks": self.fallbacks,
+            "wall_s": round(self.wall_s, 4),
+        }
+        if self.regret is not None:
+            out["regret"] = self.regret
+        out.update(self.extra)
+        return out
+
+    def trace_rows(self) -> list[dict[str, Any]]:
+        """One row per step: step, in-window flag, the domain's ego facts, features, weights."""
+        names = self.scenario.feature_names
+        rows = []
+        ep = self.episode
+        for t, record in enumerate(ep.records):
+            row = dict(record)
+            row.update({f"phi_{n}": float(v) for n, v in zip(names, ep.features[t], strict=True)})
+            row.update({f"theta_{n}": float(v) for n, v in zip(names, ep.weights[t], strict=True)})
+            rows.append(row)
+        return rows
+
+
+def run(
+    scn: Scenario,
+    domain: Any,
+    updater: Updater,
+    backend: LanguageBackend | None,
+    *,
+    utterance: str | None = None,
+    seed: int | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> RunResult:
+    """Run one episode of ``scn`` on ``domain`` learning with ``updater``.
+
+    ``backend`` may be ``None`` only for rules that use no language.
+    """
+    if updater.uses_language and backend is None:
+        raise ValueError(f"updater '{updater.name}' needs a language backend")
+    seed = scn.seed if seed is None else seed
+    words = (utterance or scn.utterance) if updater.uses_language else None
+    interpreter = (
+        Interpreter(backend, scn.features, scn.environment) if updater.uses_language else None
+    )
+    interpretations: list[dict[str, Any] | None] = []
+    fallbacks: list[dict[str, Any]] = []
+    names = scn.feature_names
+
+    def update(index: int, theta: np.ndarray, dphi: np.ndarray) -> np.ndarray:
+        interp = None
+        reason = None
+        if interpreter is not None:
+            try:
+                interp = interpreter.interpret(
+                    words, dphi if updater.context else None, theta, stages=updater.language
+                )
+            except (InterpretationError, BackendError) as err:
+                reason = str(err)
+        if reason is None:
+            delta = updater.delta(
+                UpdateInputs(
+                    theta=theta,
+                    dphi=dphi,
+                    interpretation=interp,
+                    params=scn.learning,
+                    ground_truth=scn.ground_truth,
+                )
+            )
+            if not np.all(np.isfinite(delta)):
+                reason = f"the {updater.name} update was not finite"
+        if reason is not None:
+            delta = scn.learning.alpha * dphi
+            fallbacks.append({"update": index + 1, "reason": reason})
+        interpretations.append(
+            None
+            if interp is None
+            else {**interp.as_dict(names), "trace": jsonable(dict(interp.trace))}
+        )
+        return theta + delta
+
+    started = time.perf_counter()
+    episode = run_episode(
+        domain,
+        seed=seed,
+        initial_weights=scn.initial_weights,
+        expert_weights=scn.demonstrator,
+        steps=scn.episode.steps,
+        windows=scn.episode.windows,
+        update=update,
+        progress=progress,
+    )
+    return RunResult(
+        scenario=scn,
+        method=updater.name,
+        backend=dict(backend.describe()) if backend is not None else {"backend": None},
+        utterance=words,
+        seed=seed,
+        episode=episode,
+        interpretations=interpretations,
+        fallbacks=fallbacks,
+        wall_s=time.perf_counter() - started,
+    )
+
+
+def with_regret(result: RunResult, oracle: RunResult) -> RunResult:
+    """``result`` with its regret against the oracle episode of the same seed."""
+    result.regret = metrics.regret(
+        result.scenario.ground_truth, oracle.episode.features, result.episode.features
+    )
+    return result

@@ -1,0 +1,28 @@
+"""Helpers for testing qlap and its plugins without a network or a simulator."""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Iterable
+from typing import ClassVar
+
+from qlap_cli.chat import ChatBackend
+
+
+class ScriptedChat(ChatBackend):
+    """A chat backend that answers with queued replies and records every request in ``history``."""
+
+    name: ClassVar[str] = "scripted"
+
+    def __init__(self, replies: Iterable[str] = (), **_: object) -> None:
+        self.replies = deque(replies)
+        self.history: list[dict] = []
+
+    def enqueue(self, *replies: str) -> None:
+        self.replies.extend(replies)
+
+    def complete(self, messages: list[dict[str, str]], *, temperature: float) -> str:
+        self.history.append({"messages": messages, "temperature": temperature})
+        if not self.replies:
+            raise AssertionError("ScriptedChat ran out of replies")
+        return self.replies.popleft()

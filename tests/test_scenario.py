@@ -1,0 +1,87 @@
+"""Scenario files validate on load, and every bad value names the file, the field and the fix."""
+
+from pathlib import Path
+
+import numpy as np
+import pytest
+import yaml
+
+from qlap_cli import assemble
+from qlap_cli.errors import ScenarioError
+from qlap_cli.scenario import load_scenario
+
+SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios"
+C = SCENARIOS / "driving" / "c.yaml"
+
+
+@pytest.mark.parametrize("path", sorted(SCENARIOS.rglob("*.yaml")), ids=lambda p: p.stem)
+def test_every_shipped_scenario_validates(path):
+    scn = assemble.scenario(path)
+    assert len(scn.initial_weights) == len(scn.features) == len(scn.ground_truth)
+    assert scn.utterance
+
+
+def test_paper_weights_of_c_and_cpc3():
+    c = assemble.scenario(C)
+    assert c.feature_names == ("speed_desirability", "lane_alignment", "off_road", "cone_distance")
+    np.testing.assert_array_equal(c.initial_weights, [10, 2.5, 20, 1])
+    np.testing.assert_array_equal(c.ground_truth, [10, 2.5, 20, 40])
+    np.testing.assert_array_equal(c.demonstrator, c.ground_truth)
+    cpc3 = assemble.scenario("driving/cpc3")
+    np.testing.assert_array_equal(cpc3.demonstrator, [10, 2.5, 40, 30, 0, 3])
+    np.testing.assert_array_equal(cpc3.ground_truth, [15, 2.5, 20, 40, 50, 3])
+    assert cpc3.learning.rate("phri") == 0.5
+
+
+def test_feature_metadata_needs_no_simulator():
+    import sys
+
+    assemble.scenario(C)
+    assert "highway_env" not in sys.modules
+    assert [f.hazard for f in assemble.scenario(C).features] == [False, False, False, True]
+
+
+def _broken(tmp_path, edit):
+    raw = yaml.safe_load(C.read_text())
+    edit(raw)
+    path = tmp_path / "broken.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+@pytest.mark.parametrize(
+    ("edit", "field", "fix"),
+    [
+        (lambda r: r.update(colour="red"), "colour", "unknown key"),
+        (lambda r: r["weights"].update(initial=[1, 2, 3]), "weights.initial", "has 3 weights"),
+        (lambda r: r["weights"]["initial"].update(cone_distance="big"),
+         "weights.initial.cone_distance", "must be a number"),
+        (lambda r: r["weights"]["ground_truth"].update(puddle_distance=1.0),
+         "weights.ground_truth.puddle_distance", "not a feature"),
+        (lambda r: r["features"][0].update(name="smell"), "features[0].name", "not one this domain"),
+        (lambda r: r["learning"].update(k="x"), "learning.k", "must be a number"),
+        (lambda r: r["episode"].update(windows=[[45, 440]]), "episode.windows[0]", "ends at step"),
+        (lambda r: r["features"][1].update(hazard="yes"), "features[1].hazard", "true or false"),
+    ],
+)
+def test_bad_values_name_file_and_field(tmp_path, edit, field, fix):
+    with pytest.raises(ScenarioError) as info:
+        assemble.scenario(_broken(tmp_path, edit))
+    message = str(info.value)
+    assert message.startswith(f"{tmp_path / 'broken.yaml'}: {field}: ")
+    assert fix in message
+    assert "\n" not in message
+
+
+def test_missing_file_and_bad_yaml(tmp_path):
+    with pytest.raises(ScenarioError, match="no such file"):
+        load_scenario(tmp_path / "nope.yaml")
+    bad = tmp_path / "bad.yaml"
+    bad.write_text("features: [\n")
+    with pytest.raises(ScenarioError, match="not valid YAML"):
+        load_scenario(bad)
+
+
+def test_unknown_domain(tmp_path):
+    with pytest.raises(ScenarioError, match="unknown domain 'boats'; choose from"):
+        assemble.scenario(_broken(tmp_path, lambda r: r.update(domain="boats")))

@@ -6,6 +6,7 @@ import functools
 import json
 import math
 import sys
+import time
 from collections.abc import Callable
 from typing import Annotated, Any, TypeVar
 
@@ -67,6 +68,38 @@ def parse_assignments(items: list[str], names: tuple[str, ...], flag: str) -> di
     return out
 
 
+BackendOpt = Annotated[
+    str | None,
+    typer.Option("--backend", "-b", help="Language backend (default: the scenario's llm.backend)."),
+]
+ModelOpt = Annotated[str | None, typer.Option("--model", help="Model name for the backend.")]
+ApiBaseOpt = Annotated[
+    str | None, typer.Option("--api-base", help="OpenAI-compatible server URL for the backend.")
+]
+CacheOpt = Annotated[
+    str | None,
+    typer.Option("--cache", help="Directory of cached model replies (default: user cache dir)."),
+]
+NoCacheOpt = Annotated[bool, typer.Option("--no-cache", help="Neither read nor write the cache.")]
+OfflineOpt = Annotated[
+    bool, typer.Option("--offline", help="Answer only from the cache; a miss is an error.")
+]
+
+
+def _backend_settings(
+    model: str | None, api_base: str | None, cache: str | None, no_cache: bool, offline: bool
+) -> dict[str, Any]:
+    """Backend settings from the shared flags; unset ones fall back to scenario or defaults."""
+    if no_cache and offline:
+        raise QlapError("--offline replays the cache, so it cannot be combined with --no-cache")
+    settings: dict[str, Any] = {"model": model, "api_base": api_base, "cache_dir": cache}
+    if no_cache:
+        settings["use_cache"] = False
+    if offline:
+        settings["offline"] = True
+    return settings
+
+
 @app.command("plugins")
 @user_errors
 def plugins_command(
@@ -118,15 +151,12 @@ def parse_command(
             "--weights", help="Current weight NAME=VALUE; repeatable; default: the initial weights."
         ),
     ] = None,
-    backend: Annotated[
-        str | None, typer.Option("--backend", "-b", help="Language backend (default: scenario's).")
-    ] = None,
-    model: Annotated[
-        str | None, typer.Option("--model", help="Model name for the backend.")
-    ] = None,
-    api_base: Annotated[
-        str | None, typer.Option("--api-base", help="Server URL for the backend.")
-    ] = None,
+    backend: BackendOpt = None,
+    model: ModelOpt = None,
+    api_base: ApiBaseOpt = None,
+    cache: CacheOpt = None,
+    no_cache: NoCacheOpt = False,
+    offline: OfflineOpt = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
     """Interpret one utterance in a correction's context and show each rule's Δθ."""
@@ -139,7 +169,9 @@ def parse_command(
     current = parse_assignments(weights or [], names, "--weights")
     dphi_vec = np.array([changes.get(n, 0.0) for n in names])
     theta = np.array([current.get(n, w) for n, w in zip(names, scn.initial_weights, strict=True)])
-    lm = assemble.backend(scn, backend, model=model, api_base=api_base)
+    lm = assemble.backend(
+        scn, backend, **_backend_settings(model, api_base, cache, no_cache, offline)
+    )
     interpreter = Interpreter(lm, scn.features, scn.environment)
     registry = plugins.updaters()
     updaters = {n: registry.get(n).load() for n in PARSE_METHODS if n in registry}
@@ -181,15 +213,12 @@ def run_command(
     method: Annotated[
         str, typer.Option("--method", "-m", help="Learning rule (see `qlap plugins`).")
     ] = "quicklap",
-    backend: Annotated[
-        str | None, typer.Option("--backend", "-b", help="Language backend (default: scenario's).")
-    ] = None,
-    model: Annotated[
-        str | None, typer.Option("--model", help="Model name for the backend.")
-    ] = None,
-    api_base: Annotated[
-        str | None, typer.Option("--api-base", help="Server URL for the backend.")
-    ] = None,
+    backend: BackendOpt = None,
+    model: ModelOpt = None,
+    api_base: ApiBaseOpt = None,
+    cache: CacheOpt = None,
+    no_cache: NoCacheOpt = False,
+    offline: OfflineOpt = False,
     utterance: Annotated[
         str | None,
         typer.Option("--utterance", "-u", help="What the human says (default: scenario's)."),
@@ -215,7 +244,9 @@ def run_command(
     scn = assemble.scenario(scenario)
     upd = assemble.updater_option(method, "--method")
     lm = (
-        assemble.backend(scn, backend, model=model, api_base=api_base)
+        assemble.backend(
+            scn, backend, **_backend_settings(model, api_base, cache, no_cache, offline)
+        )
         if upd.uses_language
         else None
     )
@@ -314,6 +345,179 @@ def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
         console.print(f"wrote {out_dir / 'result.json'} and {out_dir / 'trace.csv'}")
     if render_path is not None:
         console.print(f"wrote {render_path}")
+
+
+@app.command("compare")
+@user_errors
+def compare_command(
+    scenarios: Annotated[
+        list[str], typer.Argument(help="Scenario YAML files (paths or built-in names).")
+    ],
+    methods: Annotated[
+        str, typer.Option("--methods", help="Comma-separated learning rules, e.g. phri,quicklap.")
+    ],
+    utterances: Annotated[
+        str,
+        typer.Option(
+            "--utterances",
+            help="'paper' (each scenario's list) or a .txt/.yaml file of utterances.",
+        ),
+    ] = "paper",
+    seeds: Annotated[
+        int | None,
+        typer.Option("--seeds", min=1, help="Use the first N seeds of the authors' sweep."),
+    ] = None,
+    seed_list: Annotated[
+        str | None, typer.Option("--seed-list", help="Explicit comma-separated seeds.")
+    ] = None,
+    backend: BackendOpt = None,
+    model: ModelOpt = None,
+    api_base: ApiBaseOpt = None,
+    cache: CacheOpt = None,
+    no_cache: NoCacheOpt = False,
+    offline: OfflineOpt = False,
+    workers: Annotated[
+        int | None, typer.Option("--workers", min=1, help="Worker processes (default: cores).")
+    ] = None,
+    max_concurrency: Annotated[
+        int,
+        typer.Option(
+            "--max-concurrency", min=1, help="Episodes in flight at once with a network backend."
+        ),
+    ] = 8,
+    out: Annotated[
+        str, typer.Option("--out", help="Directory for results.csv, summary.json and figures.")
+    ] = "qlap-results",
+    regret: Annotated[bool, typer.Option("--regret", help="Also compute regret.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
+) -> None:
+    """Run every (scenario, method, utterance, seed) episode; resume where a run stopped."""
+    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+
+    from rich.console import Console
+
+    from qlap_cli import compare, outputs, report
+
+    if seeds is not None and seed_list is not None:
+        raise QlapError("give either --seeds N or --seed-list a,b,c, not both")
+    seed_values = (
+        _seed_list(seed_list) if seed_list is not None else compare.paper_seeds(seeds or 1)
+    )
+    scns = [assemble.scenario(s) for s in scenarios]
+    names = [s.name for s in scns]
+    if len(set(names)) != len(names):
+        raise QlapError("two scenarios share a name; give each scenario file a distinct name")
+    upds = assemble.method_list(methods)
+    words = compare.read_utterances(utterances)
+    settings = _backend_settings(model, api_base, cache, no_cache, offline)
+    network = False
+    if any(u.uses_language for u in upds):
+        probe = assemble.backend(scns[0], backend, **settings)
+        network = bool(getattr(probe, "network", False))
+    out_dir = outputs.output_dir(out)
+    jobs = compare.plan(scns, upds, words, seed_values)
+    sweep_settings = compare.SweepSettings(
+        backend=backend, backend_settings=settings, regret=regret
+    )
+    console = Console(stderr=as_json)
+    if network:
+        executor = ThreadPoolExecutor(max_workers=max_concurrency)
+    else:
+        executor = ProcessPoolExecutor(max_workers=workers or compare.default_workers())
+    with executor, _sweep_progress(len(jobs)) as progress:
+        outcome = compare.sweep(
+            jobs,
+            sweep_settings,
+            out_dir,
+            executor=executor,
+            on_start=progress.skip,
+            on_done=progress.advance,
+        )
+    console.print(
+        f"{outcome.ran} episodes run, {outcome.skipped} already done, {outcome.failed} rows failed"
+        f" → {out_dir / compare.RESULTS}"
+    )
+    data = report.write_all(outcome.rows, out_dir, console)
+    if as_json:
+        echo_json(data)
+    if data["failed"]:
+        raise typer.Exit(1)
+
+
+@app.command("report")
+@user_errors
+def report_command(
+    directory: Annotated[str, typer.Argument(help="The --out directory of a sweep.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
+) -> None:
+    """Re-print a sweep's tables and redraw its figures from results.csv (finished or not)."""
+    from pathlib import Path
+
+    from rich.console import Console
+
+    from qlap_cli import report
+
+    out_dir = Path(directory)
+    data = report.write_all(report.rows_from(out_dir), out_dir, Console(stderr=as_json))
+    if as_json:
+        echo_json(data)
+
+
+def _seed_list(text: str) -> list[int]:
+    try:
+        values = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise QlapError(f"--seed-list {text!r}: give whole numbers separated by commas") from None
+    if not values or any(v < 0 for v in values):
+        raise QlapError(f"--seed-list {text!r}: give one or more non-negative whole numbers")
+    return list(dict.fromkeys(values))
+
+
+class _sweep_progress:
+    """Progress of a sweep on stderr: done/total, rate, ETA and a live failure count."""
+
+    def __init__(self, total: int) -> None:
+        from rich.console import Console
+        from rich.progress import (
+            BarColumn,
+            MofNCompleteColumn,
+            Progress,
+            TextColumn,
+            TimeRemainingColumn,
+        )
+
+        console = Console(stderr=True)
+        self.failed = 0
+        self.bar = Progress(
+            TextColumn("episodes"),
+            BarColumn(),
+            MofNCompleteColumn(),
+            TextColumn("{task.fields[rate]}"),
+            TimeRemainingColumn(),
+            TextColumn("[red]{task.fields[failed]} failed"),
+            console=console,
+            disable=not console.is_terminal,
+        )
+        self.task = self.bar.add_task("sweep", total=total, rate="", failed=0)
+        self.started = None
+
+    def __enter__(self) -> _sweep_progress:
+        self.started = time.perf_counter()
+        self.ran = 0
+        self.bar.start()
+        return self
+
+    def skip(self, skipped: int) -> None:
+        self.bar.update(self.task, advance=skipped)
+
+    def advance(self, job: Any, rows: list[dict[str, Any]]) -> None:
+        self.failed += sum(r["status"] != "ok" for r in rows)
+        self.ran += 1
+        rate = self.ran / max(time.perf_counter() - self.started, 1e-9)
+        self.bar.update(self.task, advance=1, failed=self.failed, rate=f"{rate:.1f} episodes/s")
+
+    def __exit__(self, *exc) -> None:
+        self.bar.stop()
 
 
 def main() -> None:

@@ -1,0 +1,72 @@
+"""Tables and files at the end of a sweep; ``qlap report`` rebuilds them from results.csv."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+from qlap_cli import compare, figures, outputs, summary
+from qlap_cli.errors import QlapError
+
+
+def _cell(entry: dict[str, Any] | None) -> str:
+    if entry is None:
+        return "—"
+    return f"{entry['nmse']:.4f} ± {entry['sem']:.4f}"
+
+
+def print_summary(data: dict[str, Any], console) -> None:
+    from rich.table import Table
+
+    methods = data["methods"]
+    table = Table(title="NMSE by scenario (mean ± SEM across utterances)")
+    table.add_column("scenario")
+    for m in methods:
+        table.add_column(m, justify="right")
+    cells = {(c["scenario"], c["method"]): c for c in data["by_scenario"]}
+    for scenario in data["scenarios"]:
+        table.add_row(scenario, *(_cell(cells.get((scenario, m))) for m in methods))
+    console.print(table)
+
+    table = Table(title="NMSE by utterance (mean ± SEM over scenarios and seeds)")
+    table.add_column("utterance")
+    for m in methods:
+        table.add_column(m, justify="right")
+    cells = {(c["utterance"], c["method"]): c for c in data["by_utterance"]}
+    for utterance in data["utterances"]:
+        table.add_row(utterance, *(_cell(cells.get((utterance, m))) for m in methods))
+    console.print(table)
+
+    curves = {c["method"]: c["curve"] for c in data["convergence"]}
+    steps = max((len(c) for c in curves.values()), default=0)
+    table = Table(title="Convergence: mean NMSE after each intervention")
+    table.add_column("method")
+    for k in range(1, steps + 1):
+        table.add_column(f"after {k}", justify="right")
+    for m in methods:
+        table.add_row(m, *(f"{p['nmse']:.4f}" for p in curves.get(m, [])))
+    console.print(table)
+    if data["failed"]:
+        console.print(
+            f"[red]{data['failed']} of {data['episodes']} rows failed; see results.csv[/red]"
+        )
+
+
+def write_all(rows: list[dict[str, Any]], out_dir: Path, console) -> dict[str, Any]:
+    """Summary JSON, the three figures and the terminal tables for ``rows``."""
+    data = summary.summarise(rows)
+    outputs.write_json(out_dir / "summary.json", data)
+    if any(r.get("status") == "ok" for r in rows):
+        figures.draw(data, out_dir)
+    print_summary(data, console)
+    return data
+
+
+def rows_from(out_dir: Path) -> list[dict[str, Any]]:
+    path = out_dir / compare.RESULTS
+    if not path.is_file():
+        raise QlapError(f"{out_dir}: has no {compare.RESULTS}; pass the --out directory of a sweep")
+    rows = compare.read_results(path)
+    if not rows:
+        raise QlapError(f"{path}: has no result rows yet")
+    return rows

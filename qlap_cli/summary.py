@@ -1,0 +1,104 @@
+"""Aggregates of a sweep's rows, as the paper reports them (pure: rows in, tables out)."""
+
+from __future__ import annotations
+
+import math
+from collections import defaultdict
+from collections.abc import Iterable, Sequence
+from typing import Any
+
+import numpy as np
+
+
+def mean_sem(values: Sequence[float]) -> tuple[float, float]:
+    """Mean and standard error of the mean (0 for a single value)."""
+    arr = np.asarray(values, dtype=float)
+    if arr.size == 0:
+        return math.nan, math.nan
+    sem = float(arr.std(ddof=1) / math.sqrt(arr.size)) if arr.size > 1 else 0.0
+    return float(arr.mean()), sem
+
+
+def _ok(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [r for r in rows if r.get("status") == "ok" and isinstance(r.get("nmse"), int | float)]
+
+
+def _order(values: Iterable[str]) -> list[str]:
+    return list(dict.fromkeys(values))
+
+
+def by_scenario(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """NMSE per (scenario, method): mean over seeds per utterance, then mean ± SEM across
+    utterances (the paper's per-scenario table)."""
+    ok = _ok(rows)
+    cells: dict[tuple[str, str], dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
+    for r in ok:
+        cells[(r["scenario"], r["method"])][r["utterance"]].append(r["nmse"])
+    out = []
+    for (scenario, method), per_utt in cells.items():
+        mean, sem = mean_sem([float(np.mean(v)) for v in per_utt.values()])
+        n = sum(len(v) for v in per_utt.values())
+        out.append(
+            {
+                "scenario": scenario,
+                "method": method,
+                "nmse": mean,
+                "sem": sem,
+                "utterances": len(per_utt),
+                "episodes": n,
+            }
+        )
+    return out
+
+
+def by_utterance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """NMSE per (utterance, method), mean ± SEM over scenarios and seeds (robustness table)."""
+    cells: dict[tuple[str, str], list[float]] = defaultdict(list)
+    for r in _ok(rows):
+        cells[(r["utterance"], r["method"])].append(r["nmse"])
+    return [
+        {
+            "utterance": u,
+            "method": m,
+            "nmse": mean_sem(v)[0],
+            "sem": mean_sem(v)[1],
+            "episodes": len(v),
+        }
+        for (u, m), v in cells.items()
+    ]
+
+
+def convergence(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Mean ± SEM NMSE after each intervention, per method (the paper's Fig. 3b)."""
+    out = []
+    ok = _ok(rows)
+    for method in _order(r["method"] for r in ok):
+        mine = [r for r in ok if r["method"] == method]
+        k = 1
+        curve = []
+        while any(isinstance(r.get(f"nmse_after_{k}"), int | float) for r in mine):
+            mean, sem = mean_sem(
+                [
+                    r[f"nmse_after_{k}"]
+                    for r in mine
+                    if isinstance(r.get(f"nmse_after_{k}"), int | float)
+                ]
+            )
+            curve.append({"after": k, "nmse": mean, "sem": sem})
+            k += 1
+        out.append({"method": method, "curve": curve})
+    return out
+
+
+def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    failed = [r for r in rows if r.get("status") != "ok"]
+    return {
+        "episodes": len(rows),
+        "failed": len(failed),
+        "scenarios": _order(r["scenario"] for r in rows),
+        "methods": _order(r["method"] for r in rows),
+        "utterances": _order(r["utterance"] for r in rows),
+        "by_scenario": by_scenario(rows),
+        "by_utterance": by_utterance(rows),
+        "convergence": convergence(rows),
+    }

@@ -110,7 +110,6 @@ def plugins_command(
     if as_json:
         echo_json(summaries)
         return
-    from rich.console import Console
     from rich.table import Table
 
     table = Table(title="qlap plugins")
@@ -123,7 +122,7 @@ def plugins_command(
             s["version"] or "",
             *(", ".join(s[k]) for k in ("domains", "backends", "updaters")),
         )
-    Console().print(table)
+    _console().print(table)
 
 
 @app.command("parse")
@@ -182,28 +181,45 @@ def parse_command(
         _print_parse(report)
 
 
-def _print_parse(report: dict[str, Any]) -> None:
+def _console():
+    """A console for tables: the terminal's width, or 120 columns when output is piped."""
     from rich.console import Console
+
+    return Console(width=None if sys.stdout.isatty() else 120)
+
+
+def _print_parse(report: dict[str, Any]) -> None:
     from rich.table import Table
 
     backend = report["backend"]["backend"]
+    names = report["features"]
+    console = _console()
     table = Table(title=f"“{report['utterance']}” — {report['scenario']}, backend {backend}")
-    columns = ["feature", "ΔΦ", "gate", "conf", "μ", "μ capped", "w_φ", "w_μ"]
-    methods = list(report["delta"])
-    for column in columns + [f"Δθ {m}" for m in methods]:
-        table.add_column(column, justify="left" if column == "feature" else "right")
-    for name in report["features"]:
-        row = [name] + [
-            f"{report[key][name]:+.3f}"
-            for key in ("dphi", "gate", "confidence", "mu", "mu_capped", "w_phi", "w_mu")
-        ]
-        row += [f"{report['delta'][m][name]:+.3f}" for m in methods]
-        table.add_row(*row)
-    console = Console()
+    table.add_column("feature", no_wrap=True)
+    keys = {
+        "ΔΦ": "dphi",
+        "gate r": "gate",
+        "conf m": "confidence",
+        "μ": "mu",
+        "μ capped": "mu_capped",
+        "w_φ": "w_phi",
+        "w_μ": "w_mu",
+    }
+    for column in keys:
+        table.add_column(column, justify="right")
+    for name in names:
+        table.add_row(name, *(f"{report[key][name]:+.3f}" for key in keys.values()))
     console.print(table)
+    deltas = Table(title="Δθ each rule would apply")
+    deltas.add_column("feature", no_wrap=True)
+    for method in report["delta"]:
+        deltas.add_column(method, justify="right")
+    for name in names:
+        deltas.add_row(name, *(f"{d[name]:+.3f}" for d in report["delta"].values()))
+    console.print(deltas)
     reason = report["trace"].get("attention", {}).get("reason")
     if reason:
-        console.print(f"[dim]attention: {reason}[/dim]")
+        console.print(f"attention: {reason}")
 
 
 @app.command("run")
@@ -311,10 +327,9 @@ class _progress:
 
 
 def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
-    from rich.console import Console
     from rich.table import Table
 
-    console = Console()
+    console = _console()
     names = data["features"]
     table = Table(title=f"{data['scenario']} · {data['method']} · seed {data['seed']}")
     table.add_column("feature")

@@ -15,8 +15,10 @@ def mean_sem(values: Sequence[float]) -> tuple[float, float]:
     arr = np.asarray(values, dtype=float)
     if arr.size == 0:
         return math.nan, math.nan
-    sem = float(arr.std(ddof=1) / math.sqrt(arr.size)) if arr.size > 1 else 0.0
-    return float(arr.mean()), sem
+    # Shifting by the first value keeps identical values exact: mean = that value, SEM = 0.
+    shifted = arr - arr[0]
+    sem = float(shifted.std(ddof=1) / math.sqrt(arr.size)) if arr.size > 1 else 0.0
+    return float(arr[0] + shifted.mean()), sem
 
 
 def _ok(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:

@@ -18,8 +18,9 @@ GOOD_PREF = json.dumps({"mu": [0, 0, 0, 4.5], "confidence": [0.2, 0.2, 0.2, 0.9]
 
 
 def interpret(chat, dphi=DPHI, **kw):
-    return Interpreter(chat, C.features, C.environment).interpret("Steer clear of the cone.", dphi,
-                                                                  C.initial_weights, **kw)
+    return Interpreter(chat, C.features, C.environment).interpret(
+        "Steer clear of the cone.", dphi, C.initial_weights, **kw
+    )
 
 
 def test_prompts_follow_the_paper_and_pass_the_gate_to_lm_pref():
@@ -51,7 +52,7 @@ def test_no_context_shows_no_feature_change():
 @pytest.mark.parametrize(
     ("reply", "repair"),
     [
-        ("```json\n{\"gate\": [0, 0, 0, 1]}\n```", "code fence"),
+        ('```json\n{"gate": [0, 0, 0, 1]}\n```', "code fence"),
         ("{'gate': [0, 0, 0, 1]}", "single quotes"),
         ('{"gate": [0, 0, 0, +1.0]}', "leading +"),
         ('Sure! Here it is: {"gate": [0, 0, 0, 1]} Hope that helps.', "text around the object"),
@@ -63,8 +64,9 @@ def test_safe_repairs(reply, repair):
 
 
 def test_reply_keyed_by_feature_name_is_accepted():
-    keyed = json.dumps({"gate": {"speed_desirability": 0, "lane_alignment": 0, "off_road": 0,
-                                 "cone_distance": 1}})
+    keyed = json.dumps(
+        {"gate": {"speed_desirability": 0, "lane_alignment": 0, "off_road": 0, "cone_distance": 1}}
+    )
     out = interpret(ScriptedChat([keyed, GOOD_PREF]))
     np.testing.assert_array_equal(out.gate, [0, 0, 0, 1])
 

@@ -19,8 +19,14 @@ PAPER_UTTERANCES = [
     "Stay away from construction zones.",
     "Steer clear of the cone.",
 ]
-C_CORRECTION = ["--dphi", "cone_distance=2.1", "--dphi", "lane_alignment=-0.8",
-                "--dphi", "off_road=-0.05"]
+C_CORRECTION = [
+    "--dphi",
+    "cone_distance=2.1",
+    "--dphi",
+    "lane_alignment=-0.8",
+    "--dphi",
+    "off_road=-0.05",
+]
 
 
 def parse(*args):
@@ -29,8 +35,16 @@ def parse(*args):
 
 
 def parse_json(text, *extra):
-    result = parse(text, "--scenario", "scenarios/driving/c.yaml", *C_CORRECTION,
-                   "--backend", "mock", "--json", *extra)
+    result = parse(
+        text,
+        "--scenario",
+        "scenarios/driving/c.yaml",
+        *C_CORRECTION,
+        "--backend",
+        "mock",
+        "--json",
+        *extra,
+    )
     assert result.exit_code == 0, result.output
     return json.loads(result.stdout)
 
@@ -59,8 +73,15 @@ def test_paper_utterances_attend_the_cone_not_the_lane(utterance):
     got = [out["delta"]["quicklap"][n] for n in out["features"]]
     np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-15)
     assert set(out["delta"]) >= {"phri", "masked", "language-only", "quicklap"}
-    assert out["params"] == {**out["params"], "alpha": 1.0, "k": 1.2, "eps_prior": 1e-6,
-                             "eps_var": 1e-3, "p": 2.0, "cap": 5.0}
+    assert out["params"] == {
+        **out["params"],
+        "alpha": 1.0,
+        "k": 1.2,
+        "eps_prior": 1e-6,
+        "eps_var": 1e-3,
+        "p": 2.0,
+        "cap": 5.0,
+    }
     assert out["backend"]["backend"] == "mock"
     # pHRI in C runs at the authors' rate 0.5.
     assert out["delta"]["phri"]["cone_distance"] == pytest.approx(1.05)
@@ -74,8 +95,12 @@ def test_explicit_words_are_surer_than_vague_ones():
 
 def test_weights_default_to_the_initial_ones_and_can_be_set():
     out = parse_json("Be careful.")
-    assert out["weights"] == {"speed_desirability": 10.0, "lane_alignment": 2.5, "off_road": 20.0,
-                              "cone_distance": 1.0}
+    assert out["weights"] == {
+        "speed_desirability": 10.0,
+        "lane_alignment": 2.5,
+        "off_road": 20.0,
+        "cone_distance": 1.0,
+    }
     out = parse_json("Be careful.", "--weights", "cone_distance=7")
     assert out["weights"]["cone_distance"] == 7.0
 
@@ -91,16 +116,26 @@ def test_table_output_names_every_feature():
     ("args", "message"),
     [
         (["--scenario", "nope.yaml"], "error: nope.yaml: no such file"),
-        (["--scenario", "driving/c", "--dphi", "cone=2"],
-         "error: --dphi 'cone=2': unknown feature 'cone'; choose from speed_desirability"),
-        (["--scenario", "driving/c", "--dphi", "cone_distance=lots"],
-         "error: --dphi 'cone_distance=lots': 'lots' is not a number"),
-        (["--scenario", "driving/c", "--dphi", "cone_distance"],
-         "error: --dphi 'cone_distance': expected NAME=VALUE"),
-        (["--scenario", "driving/c", "--weights", "off_road=inf"],
-         "error: --weights 'off_road=inf': the value must be a finite number"),
-        (["--scenario", "driving/c", "--backend", "gpt-9"],
-         "error: --backend: unknown language backend 'gpt-9'"),
+        (
+            ["--scenario", "driving/c", "--dphi", "cone=2"],
+            "error: --dphi 'cone=2': unknown feature 'cone'; choose from speed_desirability",
+        ),
+        (
+            ["--scenario", "driving/c", "--dphi", "cone_distance=lots"],
+            "error: --dphi 'cone_distance=lots': 'lots' is not a number",
+        ),
+        (
+            ["--scenario", "driving/c", "--dphi", "cone_distance"],
+            "error: --dphi 'cone_distance': expected NAME=VALUE",
+        ),
+        (
+            ["--scenario", "driving/c", "--weights", "off_road=inf"],
+            "error: --weights 'off_road=inf': the value must be a finite number",
+        ),
+        (
+            ["--scenario", "driving/c", "--backend", "gpt-9"],
+            "error: --backend: unknown language backend 'gpt-9'",
+        ),
     ],
 )
 def test_bad_input_is_one_line(args, message):

@@ -13,7 +13,9 @@ from qlap_cli import hookimpl, plugins
 from qlap_cli.cli import app
 from qlap_cli.errors import PluginError
 
-EXAMPLE = Path(__file__).resolve().parents[1] / "examples" / "qlap-example-plugin" / "qlap_example.py"
+EXAMPLE = (
+    Path(__file__).resolve().parents[1] / "examples" / "qlap-example-plugin" / "qlap_example.py"
+)
 runner = CliRunner()
 
 
@@ -46,7 +48,13 @@ def test_plugins_json_lists_builtins_and_their_names():
     assert result.exit_code == 0, result.output
     data = {p["name"]: p for p in json.loads(result.output)}
     assert set(data["qlap_updaters"]["updaters"]) == {
-        "phri", "masked", "language-only", "quicklap", "no-context", "quicklap-reference", "oracle"
+        "phri",
+        "masked",
+        "language-only",
+        "quicklap",
+        "no-context",
+        "quicklap-reference",
+        "oracle",
     }
     assert data["qlap_mock"]["backends"] == ["mock"]
     assert data["qlap_driving"]["domains"] == ["driving"]
@@ -64,13 +72,27 @@ def test_third_party_plugin_is_listed_and_used(example_plugin):
     assert listed["qlap_example"]["updaters"] == ["signed-step"]
     assert listed["qlap_example"]["backends"] == ["everything"]
     assert listed["qlap_example"]["builtin"] is False
-    result = runner.invoke(app, ["parse", "Be careful.", "--scenario", "driving/c",
-                                 "--dphi", "cone_distance=2", "--backend", "everything", "--json"])
+    result = runner.invoke(
+        app,
+        [
+            "parse",
+            "Be careful.",
+            "--scenario",
+            "driving/c",
+            "--dphi",
+            "cone_distance=2",
+            "--backend",
+            "everything",
+            "--json",
+        ],
+    )
     assert result.exit_code == 0, result.output
     out = json.loads(result.output)
     assert out["gate"] == dict.fromkeys(out["features"], 1.0)
     # m = 0.5, r = 1, μ = 0: quicklap moves the cone weight by w_φ·ΔΦ.
-    assert out["delta"]["quicklap"]["cone_distance"] == pytest.approx(out["w_phi"]["cone_distance"] * 2)
+    assert out["delta"]["quicklap"]["cone_distance"] == pytest.approx(
+        out["w_phi"]["cone_distance"] * 2
+    )
     assert plugins.updaters().get("signed-step").load().delta is example_plugin._signed_step
 
 
@@ -81,7 +103,9 @@ def test_duplicate_names_name_both_plugins(register_plugin):
             register("phri", object())
 
     register_plugin(Clash(), "clash")
-    with pytest.raises(PluginError, match="'phri' is registered by both plugin 'qlap_updaters' and plugin 'clash'"):
+    with pytest.raises(
+        PluginError, match="'phri' is registered by both plugin 'qlap_updaters' and plugin 'clash'"
+    ):
         plugins.updaters()
 
 
@@ -97,5 +121,7 @@ def test_misspelled_hook_fails_loudly(register_plugin):
 
 
 def test_unknown_names_list_the_choices():
-    with pytest.raises(PluginError, match="unknown updater 'fancy'; choose from language-only, masked, no-context"):
+    with pytest.raises(
+        PluginError, match="unknown updater 'fancy'; choose from language-only, masked, no-context"
+    ):
         plugins.updaters().get("fancy")

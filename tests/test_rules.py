@@ -22,17 +22,20 @@ def test_masked_gates_the_physical_step():
 
 def test_quicklap_half_confidence_averages_physical_and_language():
     # m = 0.5 → σ² = 1, r = 1 → Λ = 1: Δθ = (1·ΔΦ + μ)/(1 + 1).
-    out = rules.quicklap(np.array([2.0]), np.array([1.0]), np.array([0.5]), np.array([4.0]),
-                         cap=10.0, **CLEAN)
+    out = rules.quicklap(
+        np.array([2.0]), np.array([1.0]), np.array([0.5]), np.array([4.0]), cap=10.0, **CLEAN
+    )
     assert out[0] == pytest.approx(3.0)
 
 
 def test_quicklap_caps_mu_at_cap_times_dphi():
-    out = rules.quicklap(np.array([2.0]), np.array([1.0]), np.array([0.5]), np.array([9.0]),
-                         cap=1.0, **CLEAN)
+    out = rules.quicklap(
+        np.array([2.0]), np.array([1.0]), np.array([0.5]), np.array([9.0]), cap=1.0, **CLEAN
+    )
     assert out[0] == pytest.approx((2.0 + 2.0) / 2)
-    np.testing.assert_allclose(rules.cap_mu(np.array([-9.0, 1.0, 3.0]), np.array([1.0, 4.0, 0.0]), 5.0),
-                               [-5.0, 1.0, 0.0])
+    np.testing.assert_allclose(
+        rules.cap_mu(np.array([-9.0, 1.0, 3.0]), np.array([1.0, 4.0, 0.0]), 5.0), [-5.0, 1.0, 0.0]
+    )
 
 
 def test_quicklap_with_paper_parameters_by_hand():
@@ -40,28 +43,32 @@ def test_quicklap_with_paper_parameters_by_hand():
     var = 1.2**2 * ((1 - m) / (1e-3 + m)) ** 2
     lam = 1 / (1.0 * (r + 1e-6))
     expected = (var * dphi + min(mu, 5 * dphi)) / (lam * var + 1)
-    out = rules.quicklap(np.array([dphi]), np.array([r]), np.array([m]), np.array([mu]),
-                         cap=5.0, **PAPER)
+    out = rules.quicklap(
+        np.array([dphi]), np.array([r]), np.array([m]), np.array([mu]), cap=5.0, **PAPER
+    )
     assert out[0] == pytest.approx(expected, rel=1e-12)
     assert out[0] == pytest.approx(4.76110, abs=1e-5)
 
 
 def test_full_confidence_gives_the_language_shift():
-    out = rules.quicklap(np.array([2.0]), np.array([1.0]), np.array([1.0]), np.array([3.0]),
-                         cap=5.0, **PAPER)
+    out = rules.quicklap(
+        np.array([2.0]), np.array([1.0]), np.array([1.0]), np.array([3.0]), cap=5.0, **PAPER
+    )
     assert out[0] == pytest.approx(3.0, rel=1e-12)
 
 
 def test_zero_confidence_gives_the_physical_step():
-    out = rules.quicklap(np.array([2.0]), np.array([1.0]), np.array([0.0]), np.array([3.0]),
-                         cap=5.0, **PAPER)
+    out = rules.quicklap(
+        np.array([2.0]), np.array([1.0]), np.array([0.0]), np.array([3.0]), cap=5.0, **PAPER
+    )
     # σ² = 1.44e6: the shift's weight is ~7e-7, the physical step α(r + ε_prior)ΔΦ ≈ 2.
     assert out[0] == pytest.approx(2.0, rel=1e-5)
 
 
 def test_zero_attention_and_no_shift_freezes_the_feature():
-    out = rules.quicklap(np.array([5.0]), np.array([0.0]), np.array([0.3]), np.array([0.0]),
-                         cap=5.0, **PAPER)
+    out = rules.quicklap(
+        np.array([5.0]), np.array([0.0]), np.array([0.3]), np.array([0.0]), cap=5.0, **PAPER
+    )
     assert abs(out[0]) <= 1e-6 * 5.0
 
 
@@ -79,7 +86,9 @@ def test_reference_rule_matches_authors_stub_run():
     out = rules.quicklap_reference(dphi, gate, conf, mu, alpha=1.0, k=1.2, eps=1e-4, p=2.0)
     np.testing.assert_allclose(out[:3], 0.0)
     assert 1.0 + out[3] == pytest.approx(5.7951, abs=1e-4)
-    w_phi, w_mu = rules.reference_weights(np.array([0.5, 0.7, 0.9]), alpha=1.0, k=1.2, eps=1e-4, p=2.0)
+    w_phi, w_mu = rules.reference_weights(
+        np.array([0.5, 0.7, 0.9]), alpha=1.0, k=1.2, eps=1e-4, p=2.0
+    )
     np.testing.assert_allclose(w_phi, [0.590, 0.209, 0.0175], atol=1e-3)
     np.testing.assert_allclose(w_mu, [0.410, 0.791, 0.9825], atol=1e-3)
 
@@ -90,8 +99,9 @@ def test_reference_and_paper_agree_at_full_attention_without_cap():
     mu = np.array([0.3, 1.0, -0.2])
     ones = np.ones(3)
     ref = rules.quicklap_reference(dphi, ones, conf, mu, alpha=1.0, k=1.2, eps=1e-3, p=2.0)
-    paper = rules.quicklap(dphi, ones, conf, mu, alpha=1.0, k=1.2, eps_prior=0.0, eps_var=1e-3,
-                           p=2.0, cap=np.inf)
+    paper = rules.quicklap(
+        dphi, ones, conf, mu, alpha=1.0, k=1.2, eps_prior=0.0, eps_var=1e-3, p=2.0, cap=np.inf
+    )
     np.testing.assert_allclose(ref, paper, rtol=1e-12)
 
 

@@ -54,11 +54,21 @@ def _broken(tmp_path, edit):
     [
         (lambda r: r.update(colour="red"), "colour", "unknown key"),
         (lambda r: r["weights"].update(initial=[1, 2, 3]), "weights.initial", "has 3 weights"),
-        (lambda r: r["weights"]["initial"].update(cone_distance="big"),
-         "weights.initial.cone_distance", "must be a number"),
-        (lambda r: r["weights"]["ground_truth"].update(puddle_distance=1.0),
-         "weights.ground_truth.puddle_distance", "not a feature"),
-        (lambda r: r["features"][0].update(name="smell"), "features[0].name", "not one this domain"),
+        (
+            lambda r: r["weights"]["initial"].update(cone_distance="big"),
+            "weights.initial.cone_distance",
+            "must be a number",
+        ),
+        (
+            lambda r: r["weights"]["ground_truth"].update(puddle_distance=1.0),
+            "weights.ground_truth.puddle_distance",
+            "not a feature",
+        ),
+        (
+            lambda r: r["features"][0].update(name="smell"),
+            "features[0].name",
+            "not one this domain",
+        ),
         (lambda r: r["learning"].update(k="x"), "learning.k", "must be a number"),
         (lambda r: r["episode"].update(windows=[[45, 440]]), "episode.windows[0]", "ends at step"),
         (lambda r: r["features"][1].update(hazard="yes"), "features[1].hazard", "true or false"),

@@ -2,6 +2,7 @@
 
 import importlib.util
 import json
+import subprocess
 import sys
 from pathlib import Path
 
@@ -62,9 +63,14 @@ def test_plugins_json_lists_builtins_and_their_names():
 
 
 def test_listing_plugins_imports_no_simulator_or_client():
-    runner.invoke(app, ["plugins", "--json"])
-    for heavy in ("highway_env", "robosuite", "litellm", "qlap_driving.domain"):
-        assert heavy not in sys.modules
+    code = (
+        "import sys; from typer.testing import CliRunner; from qlap_cli.cli import app;"
+        "assert CliRunner().invoke(app, ['plugins', '--json']).exit_code == 0;"
+        "print([m for m in ('highway_env', 'robosuite', 'litellm', 'qlap_driving.domain')"
+        " if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[]"
 
 
 def test_third_party_plugin_is_listed_and_used(example_plugin):

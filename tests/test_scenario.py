@@ -1,5 +1,7 @@
 """Scenario files validate on load, and every bad value names the file, the field and the fix."""
 
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
@@ -34,11 +36,13 @@ def test_paper_weights_of_c_and_cpc3():
 
 
 def test_feature_metadata_needs_no_simulator():
-    import sys
-
-    assemble.scenario(C)
-    assert "highway_env" not in sys.modules
-    assert [f.hazard for f in assemble.scenario(C).features] == [False, False, False, True]
+    code = (
+        "import sys; from qlap_cli import assemble; s = assemble.scenario('driving/c');"
+        "print([f.hazard for f in s.features], "
+        "[m for m in ('highway_env', 'qlap_driving.domain') if m in sys.modules])"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
+    assert out.stdout.strip() == "[False, False, False, True] []"
 
 
 def _broken(tmp_path, edit):

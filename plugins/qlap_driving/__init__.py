@@ -4,15 +4,7 @@ only for the gymnasium environment and pictures)."""
 from __future__ import annotations
 
 from qlap_cli.hookspecs import hookimpl
-
-FEATURES = (
-    "speed_desirability",
-    "lane_alignment",
-    "off_road",
-    "cone_distance",
-    "car_distance",
-    "puddle_distance",
-)
+from qlap_driving.world import FEATURES
 
 
 @hookimpl

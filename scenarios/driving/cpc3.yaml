@@ -59,3 +59,61 @@ episode:
   windows: [[45, 55], [85, 95], [125, 135], [165, 175]]
 llm:
   backend: mock
+simulation:
+  # driving spec §2-3: ThreeLaneConeCarWorld; x grows to the right, cars drive along +y.
+  dt: 0.1
+  friction: 0.2
+  speed_limit: 0.5
+  road: {lanes: [-0.14, 0.0, 0.14], lane_width: 0.14, left_limit: -0.21, right_limit: 0.21, start_y: -5.0, end_y: 20.0}
+  ego: {x: 0.14, y: -0.5, speed: 0.5, heading_deg: 90.0}
+  cones:
+    - [0.14, 2.0]
+    - [0.14, 4.0]
+    - [0.14, 8.0]
+    - [0.14, 10.0]
+    - [0.14, 12.0]
+    - [0.14, 14.0]
+    - [0.14, 16.0]
+    - [0.14, 13.0]
+    - [0.0, 6.0]
+    - [0.0, 9.0]
+    - [0.0, 11.0]
+    - [0.0, 13.0]
+    - [0.0, 15.0]
+    - [0.0, 17.0]
+    - [-0.14, 2.0]
+    - [-0.14, 9.0]
+    - [-0.14, 11.0]
+    - [-0.14, 14.0]
+  puddles:
+    - [-0.05, 2.0]
+    - [-0.1, 6.0]
+    - [-0.05, 6.0]
+    - [-0.1, 8.0]
+    - [0.1, 10.0]
+    - [-0.1, 12.0]
+  # Other cars at constant speed along +y: [x, y, speed].
+  cars:
+    - [0.14, 0.8, 0.45]
+    - [0.0, -0.2, 0.50]
+    - [-0.14, -0.5, 0.52]
+    - [-0.14, 0.5, 0.42]
+  jitter: {cones_from: 4, puddles_from: 2, x: 0.01, y: 0.1}
+  planner:
+    optimizer: sgd
+    horizon: 5
+    iterations: 10
+    learning_rate: 0.03
+    control_bound: 1.5
+    warm_start: false
+  # The authors' code, not the paper's text (docs/driving_fidelity.md).
+  fidelity:
+    learner_sees_cars: false
+    planner_friction: 0.0
+    float32_headings: true
+    speed_feature: northward
+    lane_feature: quartic
+    off_road_feature: corners
+    obstacle_lateral: gap
+    obstacle_skip_behind: true
+    car_feature: symmetric

@@ -57,3 +57,76 @@ episode:
   windows: [[45, 55], [85, 95], [125, 135], [165, 175]]
 llm:
   backend: mock
+simulation:
+  # driving spec §2-3: FourLaneConeCarWorld; x grows to the right, cars drive along +y.
+  dt: 0.1
+  friction: 0.2
+  speed_limit: 0.5
+  road: {lanes: [-0.1, 0.0, 0.1, 0.2], lane_width: 0.1, left_limit: -0.15, right_limit: 0.25, start_y: -5.0, end_y: 30.0}
+  ego: {x: 0.1, y: -0.5, speed: 0.5, heading_deg: 90.0}
+  cones:
+    - [0.1, 2.0]
+    - [0.0, 3.5]
+    - [0.1, 4.0]
+    - [0.0, 4.5]
+    - [0.2, 4.5]
+    - [-0.1, 5.5]
+    - [0.0, 6.0]
+    - [-0.1, 6.0]
+    - [-0.1, 8.0]
+    - [0.1, 8.0]
+    - [0.2, 8.0]
+    - [0.0, 8.5]
+    - [0.0, 9.0]
+    - [-0.1, 9.5]
+    - [0.1, 10.0]
+    - [0.1, 10.5]
+    - [-0.1, 11.0]
+    - [0.0, 11.0]
+    - [0.1, 13.0]
+    - [0.0, 13.0]
+    - [0.1, 14.0]
+    - [0.2, 14.5]
+    - [0.0, 15.0]
+    - [-0.1, 15.0]
+    - [-0.1, 16.0]
+    - [0.0, 16.0]
+    - [0.0, 17.0]
+    - [0.1, 17.0]
+    - [0.2, 18.5]
+    - [0.0, 19.5]
+    - [0.1, 20.0]
+    - [-0.1, 21.0]
+  puddles:
+    - [0.05, 2.0]
+    - [0.05, 1.8]
+    - [-0.05, 6.0]
+    - [-0.05, 6.0]
+    - [-0.01, 8.0]
+    - [0.1, 10.0]
+    - [-0.1, 12.0]
+  # Other cars at constant speed along +y: [x, y, speed].
+  cars:
+    - [-0.1, 0.5, 0.30]
+    - [0.1, 0.8, 0.30]
+    - [-0.1, 2.0, 0.30]
+    - [0.2, 0.2, 0.35]
+  jitter: {cones_from: 4, puddles_from: 2, x: 0.01, y: 0.1}
+  planner:
+    optimizer: sgd
+    horizon: 5
+    iterations: 10
+    learning_rate: 0.03
+    control_bound: 1.5
+    warm_start: false
+  # The authors' code, not the paper's text (docs/driving_fidelity.md).
+  fidelity:
+    learner_sees_cars: false
+    planner_friction: 0.0
+    float32_headings: true
+    speed_feature: northward
+    lane_feature: quartic
+    off_road_feature: corners
+    obstacle_lateral: gap
+    obstacle_skip_behind: true
+    car_feature: symmetric

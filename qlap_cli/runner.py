@@ -85,7 +85,8 @@ class RunResult:
         rows = []
         ep = self.episode
         for t, record in enumerate(ep.records):
-            row = dict(record)
+            row = {"step": record.get("step", t + 1), "in_window": record.get("in_window")}
+            row.update(record)
             row.update({f"phi_{n}": float(v) for n, v in zip(names, ep.features[t], strict=True)})
             row.update({f"theta_{n}": float(v) for n, v in zip(names, ep.weights[t], strict=True)})
             rows.append(row)

@@ -13,7 +13,6 @@ import math
 from collections.abc import Sequence
 
 import numpy as np
-from scipy.optimize import minimize
 
 from qlap_driving.dynamics import CarState
 from qlap_driving.features import FeatureModel, Scene
@@ -72,6 +71,9 @@ class Planner:
                 _, g = self._evaluate(u, ego, scene, weights, value=False)
                 u = [min(max(a + lr * b, -bound), bound) for a, b in zip(u, g, strict=True)]
             return np.array(u).reshape(self.horizon, 2)
+
+        # Imported here: scipy.optimize costs ~0.6 s to import and the default SGD never needs it.
+        from scipy.optimize import minimize
 
         def negative(z: np.ndarray) -> tuple[float, np.ndarray]:
             r, g = self._evaluate(z.tolist(), ego, scene, weights, value=True)

@@ -16,6 +16,7 @@ import typer
 
 from qlap_cli import assemble, plugins
 from qlap_cli.errors import QlapError
+from qlap_cli.keys import keys_app
 
 app = typer.Typer(
     name="qlap",
@@ -129,14 +130,21 @@ def plugins_command(
 @user_errors
 def parse_command(
     text: Annotated[
-        str, typer.Argument(help="What the person said, e.g. 'Steer clear of the cone.'")
-    ],
+        str | None,
+        typer.Argument(
+            help="What the person said, e.g. 'Steer clear of the cone.' (or give --audio)."
+        ),
+    ] = None,
     scenario: Annotated[
         str,
         typer.Option(
             "--scenario", "-s", help="Scenario YAML (a path, or a built-in name like driving/c)."
         ),
-    ],
+    ] = ...,
+    audio: Annotated[
+        str | None,
+        typer.Option("--audio", help="A recording (.wav) to transcribe and parse instead of TEXT."),
+    ] = None,
     dphi: Annotated[
         list[str] | None,
         typer.Option(
@@ -168,9 +176,13 @@ def parse_command(
     current = parse_assignments(weights or [], names, "--weights")
     dphi_vec = np.array([changes.get(n, 0.0) for n in names])
     theta = np.array([current.get(n, w) for n, w in zip(names, scn.initial_weights, strict=True)])
+    audio_path = _audio_path(text, audio)
     lm = assemble.backend(
         scn, backend, **_backend_settings(model, api_base, cache, no_cache, offline)
     )
+    if audio_path is not None:
+        text = _transcribe(lm, audio_path)
+        typer.echo(f"transcript: {text}", err=as_json)  # stdout stays pure JSON with --json
     interpreter = Interpreter(lm, scn.features, scn.environment)
     registry = plugins.updaters()
     updaters = {n: registry.get(n).load() for n in PARSE_METHODS if n in registry}
@@ -186,6 +198,35 @@ def _console():
     from rich.console import Console
 
     return Console(width=None if sys.stdout.isatty() else 120)
+
+
+def _audio_path(text: str | None, audio: str | None):
+    """The ``--audio`` file to transcribe (``None`` when TEXT is given), or a one-line error."""
+    from pathlib import Path
+
+    if audio is None:
+        if text is None or not text.strip():
+            raise QlapError("give what the person said as TEXT, or a recording with --audio FILE")
+        return None
+    if text is not None:
+        raise QlapError("give either TEXT or --audio FILE, not both")
+    path = Path(audio)
+    if not path.is_file():
+        raise QlapError(f"--audio {audio}: no such file; pass the path of a .wav recording")
+    return path
+
+
+def _transcribe(lm: Any, path) -> str:
+    transcribe = getattr(lm, "transcribe", None)
+    if transcribe is None:
+        raise QlapError(
+            f"--audio: the {lm.describe()['backend']} backend cannot transcribe speech; "
+            f"use --backend openai (Whisper), or pass the words as TEXT"
+        )
+    text = transcribe(path)
+    if not text:
+        raise QlapError(f"--audio {path}: the transcript is empty; is there speech in it?")
+    return text
 
 
 def _print_parse(report: dict[str, Any]) -> None:
@@ -533,6 +574,9 @@ class _sweep_progress:
 
     def __exit__(self, *exc) -> None:
         self.bar.stop()
+
+
+app.add_typer(keys_app, name="keys")
 
 
 def main() -> None:

@@ -1,0 +1,485 @@
+"""Chat backends on litellm: ``openai`` (any litellm model) and ``local`` (an OpenAI-compatible
+server such as Ollama, llama.cpp or vLLM).
+
+Prompt rendering, reply repair, validation and the retry-on-bad-reply live in
+:class:`~qlap_cli.chat.ChatBackend`; this module adds the transport: JSON reply format, a
+request timeout, retries with backoff on 429/5xx/timeouts, a content-addressed reply cache,
+key lookup and scrubbing. A backend object is immutable after construction, so one object may
+serve many episodes in parallel threads; per-call bookkeeping lives in a context variable.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import itertools
+import logging
+import os
+import random
+import re
+import threading
+import time
+import warnings
+from collections.abc import Callable, Mapping
+from contextvars import ContextVar
+from pathlib import Path
+from typing import Any, ClassVar
+
+from qlap_cli import keys
+from qlap_cli.backends import StageResult
+from qlap_cli.cache import ReplyCache, default_cache_dir, request_key
+from qlap_cli.chat import ChatBackend
+from qlap_cli.errors import BackendError, MissingExtraError, QlapError
+from qlap_cli.interpretation import InterpretationRequest
+
+JSON_FORMAT = {"type": "json_object"}
+OLLAMA_API_BASE = "http://127.0.0.1:11434/v1"
+MAX_RETRY_AFTER_S = 30.0  # never sleep longer than this on a server's Retry-After
+
+_import_lock = threading.Lock()
+_litellm_module: Any = None
+# Calls made inside the current stage (one list per thread/context, never shared).
+_calls: ContextVar[list[dict[str, Any]] | None] = ContextVar("qlap_litellm_calls", default=None)
+
+_SECRET_NAME = re.compile(r"KEY|TOKEN|SECRET|PASSWORD", re.IGNORECASE)
+_SECRET_SHAPE = re.compile(r"\bsk-[A-Za-z0-9_\-]{6,}|Bearer\s+\S+", re.IGNORECASE)
+_URL_USER = re.compile(r"(https?://)[^/@\s]+@")
+_LITELLM_PREFIX = re.compile(r"^(litellm\.\w+:\s*)?(\w+Error:\s*)?(\w+Exception\s*-\s*)?")
+
+
+def _litellm(backend: str) -> Any:
+    """litellm, imported once, quietly, without its network price-map download."""
+    global _litellm_module
+    with _import_lock:
+        if _litellm_module is None:
+            os.environ.setdefault("LITELLM_LOCAL_MODEL_COST_MAP", "True")
+            # litellm's pydantic models warn about ReadOnly fields on every first use.
+            warnings.filterwarnings(
+                "ignore", message=r".*`ReadOnly` qualifier", category=UserWarning
+            )
+            try:
+                import litellm
+            except ModuleNotFoundError as err:
+                raise MissingExtraError(
+                    f"language backend '{backend}'", err.name or "litellm", "llm"
+                ) from None
+            litellm.telemetry = False
+            litellm.suppress_debug_info = True
+            litellm.turn_off_message_logging = True
+            for name in ("LiteLLM", "LiteLLM Router", "LiteLLM Proxy", "httpx"):
+                logging.getLogger(name).setLevel(logging.CRITICAL)
+            _litellm_module = litellm
+    return _litellm_module
+
+
+def _env_number(name: str, default: float, *, integer: bool = False) -> float:
+    raw = os.environ.get(name)
+    if raw is None or not raw.strip():
+        return default
+    try:
+        value = int(raw) if integer else float(raw)
+    except ValueError:
+        value = -1
+    if value < 0 or (not integer and value == 0):
+        kind = "a whole number ≥ 0" if integer else "a positive number of seconds"
+        raise QlapError(f"{name}={raw!r}: must be {kind}")
+    return value
+
+
+def _check_api_base(api_base: str | None) -> str | None:
+    if api_base is not None and not re.match(r"^https?://[^\s/]+", api_base):
+        raise QlapError(
+            f"--api-base {api_base}: must be an http(s) URL such as {OLLAMA_API_BASE} "
+            f"(also settable as llm.api_base in the scenario)"
+        )
+    return api_base.rstrip("/") if api_base else None
+
+
+def redact_url(url: str | None) -> str | None:
+    """``url`` without any ``user:password@`` part."""
+    return _URL_USER.sub(r"\1***@", url) if url else url
+
+
+class LiteLLMBackend(ChatBackend):
+    """What the ``openai`` and ``local`` backends share: transport, retries, cache, scrubbing."""
+
+    name: ClassVar[str]
+    #: Calls go over the network: ``qlap compare`` runs such episodes in threads.
+    network: ClassVar[bool] = True
+    default_timeout: ClassVar[float] = 60.0
+    default_retries: ClassVar[int] = 3
+
+    def __init__(
+        self,
+        *,
+        model: str,
+        api_base: str | None,
+        api_key: str | None,
+        cache_dir: str | Path | None = None,
+        use_cache: bool = True,
+        offline: bool = False,
+        timeout: float | None = None,
+        max_retries: int | None = None,
+        backoff: float = 1.0,
+    ) -> None:
+        if offline and not use_cache:
+            raise QlapError("--offline replays the cache, so it cannot be combined with --no-cache")
+        self.model = model
+        self.api_base = api_base
+        self._api_key = api_key
+        self.timeout = timeout or _env_number("QLAP_LLM_TIMEOUT", self.default_timeout)
+        self.max_retries = int(
+            max_retries
+            if max_retries is not None
+            else _env_number("QLAP_LLM_RETRIES", self.default_retries, integer=True)
+        )
+        self.backoff = backoff
+        self.offline = offline
+        self.cache: ReplyCache | None = None
+        if use_cache:
+            flag = "--cache" if cache_dir is not None else "cache directory"
+            self.cache = ReplyCache(cache_dir or default_cache_dir(), offline=offline, flag=flag)
+        # Everything that must never leak into a message: our key and any secret-looking
+        # environment value litellm may have read on its own.
+        secrets = {v for k, v in os.environ.items() if _SECRET_NAME.search(k) and len(v) >= 8}
+        if api_key:
+            secrets.add(api_key)
+        self._secrets = tuple(sorted(secrets, key=len, reverse=True))
+
+    # -- the two stages, with the transport facts added to their traces ----------------
+    def attend(self, request: InterpretationRequest) -> StageResult:
+        return self._traced(super().attend, request)
+
+    def prefer(self, request: InterpretationRequest) -> StageResult:
+        return self._traced(super().prefer, request)
+
+    def _traced(
+        self, stage: Callable[[InterpretationRequest], StageResult], request: InterpretationRequest
+    ) -> StageResult:
+        calls: list[dict[str, Any]] = []
+        token = _calls.set(calls)
+        try:
+            result = stage(request)
+        finally:
+            _calls.reset(token)
+        trace = {
+            **result.trace,
+            "model": self.model,
+            "cached": bool(calls) and all(c["cached"] for c in calls),
+            "attempts": sum(c["attempts"] for c in calls),
+        }
+        return StageResult(values=result.values, trace=trace)
+
+    def complete(self, messages: list[dict[str, str]], *, temperature: float) -> str:
+        request = {
+            "model": self.model,
+            "messages": messages,
+            "temperature": temperature,
+            "response_format": JSON_FORMAT,
+        }
+
+        def call() -> str:
+            response = _litellm(self.name).completion(
+                **request,
+                api_key=self._api_key,
+                api_base=self.api_base,
+                timeout=self.timeout,
+                max_retries=0,  # retries are ours (below), so the client must not add its own
+                drop_params=True,  # e.g. providers without a JSON reply format
+            )
+            return response.choices[0].message.content or ""
+
+        return self._cached("chat request", request, call)
+
+    def describe(self) -> Mapping[str, Any]:
+        return {
+            "backend": self.name,
+            "model": self.model,
+            "api_base": redact_url(self.api_base),
+            "cache": str(self.cache.directory) if self.cache else None,
+            "offline": self.offline,
+        }
+
+    # -- cache, retries, errors ------------------------------------------------------------
+    def _cached(self, what: str, request: dict[str, Any], call: Callable[[], str]) -> str:
+        key = request_key(request) if self.cache is not None else ""
+        if self.cache is not None:
+            reply = self.cache.get(key)
+            if reply is not None:
+                self._note(cached=True, attempts=0)
+                return reply
+            if self.offline:
+                raise self.cache.miss(what)
+        reply, attempts = self._with_retries(call)
+        if self.cache is not None:
+            self.cache.put(key, request, reply)
+        self._note(cached=False, attempts=attempts)
+        return reply
+
+    @staticmethod
+    def _note(**facts: Any) -> None:
+        calls = _calls.get()
+        if calls is not None:
+            calls.append(facts)
+
+    def _with_retries(self, call: Callable[[], str]) -> tuple[str, int]:
+        for attempt in itertools.count(1):
+            try:
+                return call(), attempt
+            except QlapError:
+                raise
+            except Exception as err:  # the client's errors, never a crash of the episode
+                if _retryable(err) and attempt <= self.max_retries:
+                    time.sleep(self._delay(attempt, err))
+                    continue
+                raise BackendError(self._explain(err, attempt)) from None
+        raise AssertionError("unreachable")
+
+    def _delay(self, attempt: int, err: Exception) -> float:
+        """The server's Retry-After if it sent one, else exponential backoff with jitter."""
+        response = getattr(err, "response", None)
+        headers = getattr(response, "headers", None) or {}
+        try:
+            return min(max(float(headers.get("retry-after")), 0.0), MAX_RETRY_AFTER_S)
+        except (TypeError, ValueError):
+            return self.backoff * 2 ** (attempt - 1) * random.uniform(0.5, 1.5)
+
+    def scrub(self, text: str) -> str:
+        """``text`` with every known secret, key-shaped string and URL password removed."""
+        for secret in self._secrets:
+            text = text.replace(secret, "***")
+        return _URL_USER.sub(r"\1***@", _SECRET_SHAPE.sub("***", text))
+
+    def _explain(self, err: Exception, attempts: int) -> str:
+        """One line saying what failed and what to do about it."""
+        failure = _failure(err)
+        # The server's own words are in litellm's message; a refused connection only at the root.
+        source = _root(err) if failure == "connection" else err
+        detail = _LITELLM_PREFIX.sub("", " ".join(str(source).split()))
+        detail = self.scrub(detail)[:160] or type(err).__name__
+        code = getattr(err, "status_code", None)
+        where = redact_url(self.api_base) or self._provider_label()
+        tries = f"after {attempts} attempt{'s' if attempts > 1 else ''}"
+        head = f"{self.name} backend:"
+        if failure == "key":
+            return f"{head} {where} rejected the API key (HTTP {code}); {self._key_fix()}"
+        if failure == "model":
+            return f"{head} {where} has no model '{self._model_label()}' (HTTP 404); check --model"
+        if failure == "timeout":
+            return (
+                f"{head} no answer from {where} within {self.timeout:g} s {tries}; "
+                f"check the server or raise QLAP_LLM_TIMEOUT"
+            )
+        if failure == "connection":
+            return f"{head} cannot reach {where} {tries} ({detail}); is the server running? " + (
+                "check --api-base"
+            )
+        if failure == "rate":
+            return (
+                f"{head} rate limited by {where} (HTTP 429) {tries}; "
+                f"wait and rerun, or run fewer episodes at once"
+            )
+        status = f"HTTP {code}" if code else type(err).__name__
+        return f"{head} {where} failed ({status}) {tries}: {detail}"
+
+    def _provider_label(self) -> str:
+        return self.model.split("/", 1)[0] if "/" in self.model else "the provider"
+
+    def _model_label(self) -> str:
+        return self.model
+
+    def _key_fix(self) -> str:
+        return "check the key"
+
+
+def _chain(err: BaseException) -> list[BaseException]:
+    """``err`` and the exceptions it wraps (litellm wraps openai's, which wrap httpx's)."""
+    out: list[BaseException] = []
+    while err is not None and err not in out and len(out) < 12:
+        out.append(err)
+        err = err.__cause__ or err.__context__
+    return out
+
+
+def _root(err: BaseException) -> BaseException:
+    return _chain(err)[-1]
+
+
+def _failure(err: Exception) -> str:
+    """What kind of failure ``err`` is: key, model, timeout, connection, rate, server, other."""
+    kinds = {type(e).__name__ for e in _chain(err)}
+    code = getattr(err, "status_code", None)
+    if kinds & {"AuthenticationError", "PermissionDeniedError"} or code in (401, 403):
+        return "key"
+    if "NotFoundError" in kinds or code == 404:
+        return "model"
+    # Timeouts first: openai's APITimeoutError is a kind of APIConnectionError.
+    if kinds & {"Timeout", "APITimeoutError", "ReadTimeout", "ConnectTimeout", "TimeoutError"}:
+        return "timeout"
+    if kinds & {"APIConnectionError", "ConnectError", "ConnectionRefusedError"}:
+        return "connection"
+    if "RateLimitError" in kinds or code == 429:
+        return "rate"
+    if isinstance(code, int) and code >= 500:
+        return "server"
+    return "other"
+
+
+def _retryable(err: Exception) -> bool:
+    """Rate limits, timeouts, lost connections and server errors are worth another try."""
+    return _failure(err) in ("timeout", "connection", "rate", "server")
+
+
+class OpenAIBackend(LiteLLMBackend):
+    """Any litellm model (``gpt-4o`` by default, ``--model anthropic/...`` works too).
+
+    The key is the one stored for the model's provider (``qlap keys set openai``), else the
+    provider's environment variable (``OPENAI_API_KEY``, ...); a missing key fails here, before
+    any episode starts.
+    """
+
+    name: ClassVar[str] = "openai"
+    default_model: ClassVar[str] = "gpt-4o"
+    transcription_model: ClassVar[str] = "whisper-1"
+
+    def __init__(
+        self,
+        *,
+        model: str | None = None,
+        api_base: str | None = None,
+        cache_dir: str | Path | None = None,
+        use_cache: bool = True,
+        offline: bool = False,
+        timeout: float | None = None,
+        max_retries: int | None = None,
+        backoff: float = 1.0,
+    ) -> None:
+        model = model or self.default_model
+        api_base = _check_api_base(api_base)
+        self.provider = _provider(model)
+        api_key = keys.resolve_key(self.provider, _key_env_vars(self.provider))
+        if api_key is None and not offline:
+            env = _litellm(self.name).validate_environment(model=model)
+            # Providers with credentials other than one key (AWS, Vertex) pass this check.
+            if not env.get("keys_in_environment") and env.get("missing_keys"):
+                raise keys.MissingKeyError(self.name, self.provider, env["missing_keys"])
+        super().__init__(
+            model=model,
+            api_base=api_base,
+            api_key=api_key,
+            cache_dir=cache_dir,
+            use_cache=use_cache,
+            offline=offline,
+            timeout=timeout,
+            max_retries=max_retries,
+            backoff=backoff,
+        )
+
+    def transcribe(self, path: str | Path) -> str:
+        """The words spoken in the audio file ``path`` (Whisper through litellm, cached)."""
+        path = Path(path)
+        try:
+            audio = path.read_bytes()
+        except OSError as err:
+            raise QlapError(f"--audio {path}: cannot read the file ({err.strerror})") from None
+        # Whisper is OpenAI's, whatever provider serves the chat model.
+        same = self.provider == "openai"
+        api_key = self._api_key if same else keys.resolve_key("openai", ("OPENAI_API_KEY",))
+        if api_key is None and not self.offline:
+            raise keys.MissingKeyError(f"{self.name} (speech)", "openai", ["OPENAI_API_KEY"])
+        request = {
+            "kind": "transcription",
+            "model": self.transcription_model,
+            "audio_sha256": hashlib.sha256(audio).hexdigest(),
+        }
+
+        def call() -> str:
+            response = _litellm(self.name).transcription(
+                model=self.transcription_model,
+                file=(path.name, audio),
+                api_key=api_key,
+                api_base=self.api_base if same else None,
+                timeout=self.timeout,
+                max_retries=0,
+            )
+            return str(getattr(response, "text", "") or "")
+
+        return self._cached("transcription", request, call).strip()
+
+    def _provider_label(self) -> str:
+        return self.provider
+
+    def _key_fix(self) -> str:
+        env = " or ".join(_key_env_vars(self.provider))
+        return f"check {env}, or run `qlap keys set {self.provider}`"
+
+
+class LocalBackend(LiteLLMBackend):
+    """A model on an OpenAI-compatible server; no key needed.
+
+    ``model`` comes from ``--model``, the scenario's ``llm.model`` or ``QLAP_LOCAL_MODEL``;
+    ``api_base`` from ``--api-base``, ``llm.api_base``, ``QLAP_LOCAL_API_BASE`` or Ollama's
+    default. ``QLAP_LOCAL_API_KEY`` is sent if the server wants one.
+    """
+
+    name: ClassVar[str] = "local"
+    default_timeout: ClassVar[float] = 120.0  # local models on a CPU are slow
+
+    def __init__(
+        self,
+        *,
+        model: str | None = None,
+        api_base: str | None = None,
+        cache_dir: str | Path | None = None,
+        use_cache: bool = True,
+        offline: bool = False,
+        timeout: float | None = None,
+        max_retries: int | None = None,
+        backoff: float = 1.0,
+    ) -> None:
+        model = model or os.environ.get("QLAP_LOCAL_MODEL")
+        if not model:
+            raise QlapError(
+                "the local backend needs a model name: pass --model NAME (e.g. llama3.2 for "
+                "Ollama), set llm.model in the scenario, or set QLAP_LOCAL_MODEL"
+            )
+        api_base = _check_api_base(
+            api_base or os.environ.get("QLAP_LOCAL_API_BASE") or OLLAMA_API_BASE
+        )
+        _litellm(self.name)  # now, not inside the first call: a missing extra fails here
+        # "openai/<name>" makes litellm speak the OpenAI protocol to api_base; the OpenAI
+        # client insists on some key even when the server ignores it.
+        super().__init__(
+            model=model if model.startswith("openai/") else f"openai/{model}",
+            api_base=api_base,
+            api_key=os.environ.get("QLAP_LOCAL_API_KEY") or "no-key-needed",
+            cache_dir=cache_dir,
+            use_cache=use_cache,
+            offline=offline,
+            timeout=timeout,
+            max_retries=max_retries,
+            backoff=backoff,
+        )
+
+    def _key_fix(self) -> str:
+        return "set QLAP_LOCAL_API_KEY to the key the server expects"
+
+    def _model_label(self) -> str:
+        return self.model.removeprefix("openai/")  # the name the server knows
+
+
+def _provider(model: str) -> str:
+    """The litellm provider serving ``model``, or a one-line error naming --model."""
+    litellm = _litellm("openai")
+    try:
+        _, provider, _, _ = litellm.get_llm_provider(model=model)
+    except Exception:  # litellm raises its BadRequestError, or others, for unknown names
+        raise QlapError(
+            f"--model {model}: litellm cannot tell which provider serves it; prefix the "
+            f"provider, e.g. openai/{model} or anthropic/{model}"
+        ) from None
+    return str(provider)
+
+
+def _key_env_vars(provider: str) -> tuple[str, ...]:
+    special = {"anthropic": ("ANTHROPIC_API_KEY", "ANTHROPIC_AUTH_TOKEN")}
+    return special.get(provider, (f"{provider.upper()}_API_KEY",))

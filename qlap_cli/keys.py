@@ -1,0 +1,140 @@
+"""API keys for network language backends, stored in the user's qlap directory.
+
+Keys live in ``keys.json`` under ``QLAP_USER_PATH`` (default: ``typer.get_app_dir("qlap")``),
+readable only by the user. A backend looks up the key stored for its provider first, then the
+provider's usual environment variable (``OPENAI_API_KEY``, ``ANTHROPIC_API_KEY``, ...), as
+simonw/llm does. No command ever prints a key.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from qlap_cli.errors import BackendError, QlapError
+
+KEYS_FILE = "keys.json"
+
+
+class MissingKeyError(BackendError):
+    """A backend needs an API key and neither a stored key nor the environment has one."""
+
+    def __init__(self, backend: str, provider: str, env_vars: list[str]) -> None:
+        # litellm lists every variable a provider needs (Azure needs three), so "and".
+        env = " and ".join(env_vars) or f"{provider.upper()}_API_KEY"
+        super().__init__(
+            f"the {backend} backend needs an API key for {provider}: set {env}, "
+            f"or run `qlap keys set {provider}`"
+        )
+
+
+def user_dir() -> Path:
+    """The directory for qlap's user files (``QLAP_USER_PATH`` overrides the default)."""
+    env = os.environ.get("QLAP_USER_PATH")
+    return Path(env).expanduser() if env else Path(typer.get_app_dir("qlap"))
+
+
+def keys_path() -> Path:
+    return user_dir() / KEYS_FILE
+
+
+def load_keys() -> dict[str, str]:
+    """Every stored key by name; an absent file means none."""
+    path = keys_path()
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return {}
+    except (OSError, ValueError):
+        raise QlapError(
+            f"{path}: not a readable JSON object of keys; fix it, or delete it and run "
+            f"`qlap keys set NAME` again"
+        ) from None
+    if not isinstance(data, dict):
+        raise QlapError(f"{path}: must be a JSON object of name: key; fix or delete it")
+    return {str(k): v for k, v in data.items() if isinstance(v, str)}
+
+
+def stored_key(name: str) -> str | None:
+    return load_keys().get(name) or None
+
+
+def set_key(name: str, value: str) -> Path:
+    """Store ``value`` as key ``name``; the file is written atomically with mode 600."""
+    keys = load_keys()
+    keys[name] = value
+    path = keys_path()
+    path.parent.mkdir(parents=True, exist_ok=True, mode=0o700)
+    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{KEYS_FILE}.", suffix=".tmp")
+    try:
+        os.chmod(tmp, 0o600)  # before any secret is written
+        with os.fdopen(fd, "w", encoding="utf-8") as handle:
+            json.dump(keys, handle, indent=2)
+            handle.write("\n")
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise
+    return path
+
+
+def resolve_key(provider: str, env_vars: list[str] | tuple[str, ...] = ()) -> str | None:
+    """The stored key for ``provider``, else the first of ``env_vars`` that is set."""
+    key = stored_key(provider)
+    if key:
+        return key
+    for var in env_vars or (f"{provider.upper()}_API_KEY",):
+        if os.environ.get(var):
+            return os.environ[var]
+    return None
+
+
+keys_app = typer.Typer(
+    help="Store API keys for language backends (never printed).", no_args_is_help=True
+)
+
+
+@keys_app.command("set")
+def set_command(
+    name: Annotated[str, typer.Argument(help="Provider the key is for, e.g. openai, anthropic.")],
+    value: Annotated[
+        str | None,
+        typer.Option("--value", help="The key (default: prompt without echo, or read stdin)."),
+    ] = None,
+) -> None:
+    """Store an API key in the user's keys.json (mode 600)."""
+    try:
+        secret = value if value is not None else typer.prompt("Key", hide_input=True)
+        secret = secret.strip()
+        if not secret:
+            raise QlapError("qlap keys set: the key is empty; paste the key at the prompt")
+        path = set_key(name, secret)
+    except QlapError as err:
+        typer.echo(f"error: {err}", err=True)
+        raise typer.Exit(1) from None
+    typer.echo(f"stored key '{name}' in {path}")
+
+
+@keys_app.command("list")
+def list_command() -> None:
+    """List the names of stored keys (not the keys)."""
+    try:
+        names = sorted(load_keys())
+    except QlapError as err:
+        typer.echo(f"error: {err}", err=True)
+        raise typer.Exit(1) from None
+    if not names:
+        typer.echo(f"no keys stored in {keys_path()}; add one with `qlap keys set openai`")
+    for name in names:
+        typer.echo(name)
+
+
+@keys_app.command("path")
+def path_command() -> None:
+    """Print the path of keys.json."""
+    typer.echo(str(keys_path()))

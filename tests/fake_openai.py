@@ -1,0 +1,227 @@
+"""A loopback server that speaks the OpenAI chat-completions protocol, for offline tests.
+
+It answers LM_att prompts with a scripted gate and LM_pref prompts with a scripted μ and
+confidence, and can be told to misbehave first (HTTP errors, malformed replies, slow answers).
+Every request is recorded, so a test can count exactly what reached the "network".
+"""
+
+from __future__ import annotations
+
+import json
+import threading
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
+from typing import Any
+
+CHAT = "/v1/chat/completions"
+TRANSCRIPTIONS = "/v1/audio/transcriptions"
+
+
+@dataclass(frozen=True)
+class Fault:
+    """What the server does instead of a correct answer, for one request.
+
+    ``status``: answer with that HTTP error (``retry_after`` sets the header, ``{key}`` in
+    ``message`` is replaced by the bearer token received, as real servers do); ``content``: a
+    well-formed completion whose text is this; ``body``: these raw bytes as the HTTP body;
+    ``delay``: sleep this long first (then answer correctly unless another field says otherwise).
+    """
+
+    status: int | None = None
+    retry_after: float | None = None
+    message: str = "fake error"
+    content: str | None = None
+    body: bytes | None = None
+    delay: float = 0.0
+
+
+def status(code: int, retry_after: float | None = 0, message: str = "fake error") -> Fault:
+    return Fault(status=code, retry_after=retry_after, message=message)
+
+
+def content(text: str) -> Fault:
+    return Fault(content=text)
+
+
+def slow(seconds: float) -> Fault:
+    return Fault(delay=seconds)
+
+
+@dataclass
+class Recorded:
+    path: str
+    headers: dict[str, str]
+    body: Any
+    raw: bytes = field(repr=False, default=b"")
+
+
+class FakeOpenAI:
+    """``with FakeOpenAI() as server:`` serves on ``server.url`` (``http://127.0.0.1:PORT/v1``).
+
+    ``delay`` is added to every request (for concurrency benchmarks); ``faults`` queued with
+    :meth:`push` are used one per request before falling back to the scripted answer.
+    """
+
+    def __init__(
+        self,
+        gate: list[float] | dict[str, float] | None = None,
+        mu: list[float] | dict[str, float] | None = None,
+        confidence: list[float] | dict[str, float] | None = None,
+        transcript: str = "Steer clear of the cone.",
+        delay: float = 0.0,
+    ) -> None:
+        self.gate = gate
+        self.mu = mu
+        self.confidence = confidence
+        self.transcript = transcript
+        self.delay = delay
+        self.requests: list[Recorded] = []
+        self.max_in_flight = 0  # most requests being answered at the same moment
+        self.busy_s = 0.0  # summed time spent answering: what a serial client would wait
+        self._in_flight = 0
+        self._faults: deque[Fault] = deque()
+        self._lock = threading.Lock()
+        self._httpd: ThreadingHTTPServer | None = None
+
+    # -- control -----------------------------------------------------------------------
+    def answer(self, *, gate=None, mu=None, confidence=None) -> None:
+        """Set the scripted interpretation (lists in feature order, or dicts by name)."""
+        self.gate, self.mu, self.confidence = gate, mu, confidence
+
+    def push(self, *faults: Fault) -> None:
+        with self._lock:
+            self._faults.extend(faults)
+
+    def count(self, path: str = CHAT) -> int:
+        with self._lock:
+            return sum(1 for r in self.requests if r.path == path)
+
+    @property
+    def url(self) -> str:
+        assert self._httpd is not None, "start the server first"
+        return f"http://127.0.0.1:{self._httpd.server_address[1]}/v1"
+
+    def __enter__(self) -> FakeOpenAI:
+        self._httpd = ThreadingHTTPServer(("127.0.0.1", 0), _handler(self))
+        self._httpd.daemon_threads = True
+        threading.Thread(target=self._httpd.serve_forever, daemon=True).start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        assert self._httpd is not None
+        self._httpd.shutdown()
+        self._httpd.server_close()
+
+    # -- behaviour ---------------------------------------------------------------------
+    def _next_fault(self) -> Fault | None:
+        with self._lock:
+            return self._faults.popleft() if self._faults else None
+
+    def _record(self, entry: Recorded) -> None:
+        with self._lock:
+            self.requests.append(entry)
+
+    def _enter(self, change: int, busy: float = 0.0) -> None:
+        with self._lock:
+            self._in_flight += change
+            self.max_in_flight = max(self.max_in_flight, self._in_flight)
+            self.busy_s += busy
+
+    def _chat_reply(self, body: dict[str, Any]) -> str:
+        system = next((m["content"] for m in body.get("messages", []) if m["role"] == "system"), "")
+        if '"mu"' in system:  # LM_pref asks for {"mu": [...], "confidence": [...]}
+            return json.dumps({"mu": self.mu, "confidence": self.confidence})
+        return json.dumps({"gate": self.gate})
+
+
+def completion(model: str, text: str) -> dict[str, Any]:
+    return {
+        "id": "chatcmpl-fake",
+        "object": "chat.completion",
+        "created": int(time.time()),
+        "model": model,
+        "choices": [
+            {
+                "index": 0,
+                "message": {"role": "assistant", "content": text},
+                "finish_reason": "stop",
+            }
+        ],
+        "usage": {"prompt_tokens": 10, "completion_tokens": 10, "total_tokens": 20},
+    }
+
+
+def _handler(server: FakeOpenAI) -> type[BaseHTTPRequestHandler]:
+    class Handler(BaseHTTPRequestHandler):
+        def log_message(self, *args: object) -> None:  # keep test output clean
+            pass
+
+        def handle(self) -> None:
+            # A client that timed out hangs up while a slow answer is being written.
+            try:
+                super().handle()
+            except (BrokenPipeError, ConnectionResetError):
+                pass
+
+        def do_POST(self) -> None:
+            server._enter(+1)
+            started = time.perf_counter()
+            try:
+                self._answer()
+            finally:
+                server._enter(-1, time.perf_counter() - started)
+
+        def _answer(self) -> None:
+            raw = self.rfile.read(int(self.headers.get("Content-Length", 0)))
+            path = self.path.split("?")[0]
+            try:
+                body = json.loads(raw) if path == CHAT else None
+            except json.JSONDecodeError:
+                body = None
+            headers = {k.lower(): v for k, v in self.headers.items()}
+            server._record(Recorded(path, headers, body, raw))
+            fault = server._next_fault() or Fault()
+            delay = server.delay + fault.delay
+            if delay:
+                time.sleep(delay)
+            if fault.status is not None:
+                extra = {}
+                if fault.retry_after is not None:
+                    extra["Retry-After"] = str(fault.retry_after)
+                token = headers.get("authorization", "").removeprefix("Bearer ")
+                text = f"{fault.message.replace('{key}', token)} ({fault.status})"
+                error = {"error": {"message": text, "type": "fake"}}
+                return self._send(fault.status, json.dumps(error).encode(), extra)
+            if fault.body is not None:
+                return self._send(200, fault.body)
+            if path == TRANSCRIPTIONS:
+                return self._send(200, json.dumps({"text": server.transcript}).encode())
+            if path != CHAT or body is None:
+                return self._send(404, b'{"error": {"message": "not found"}}')
+            text = fault.content if fault.content is not None else server._chat_reply(body)
+            self._send(200, json.dumps(completion(body.get("model", "fake"), text)).encode())
+
+        def _send(self, code: int, payload: bytes, headers: dict[str, str] | None = None) -> None:
+            self.send_response(code)
+            self.send_header("Content-Type", "application/json")
+            self.send_header("Content-Length", str(len(payload)))
+            for name, value in (headers or {}).items():
+                self.send_header(name, value)
+            self.end_headers()
+            self.wfile.write(payload)
+
+    return Handler
+
+
+def paper_map_delta(dphi, gate, confidence, mu, params: dict[str, float]):
+    """Δθ of the paper's MAP rule (Appendix A), written out here independently of qlap's code,
+    to check what a run or a parse reports."""
+    import numpy as np
+
+    dphi, gate, confidence, mu = (np.asarray(x, dtype=float) for x in (dphi, gate, confidence, mu))
+    lam = 1.0 / (params["alpha"] * (gate + params["eps_prior"]))
+    var = params["k"] ** 2 * ((1 - confidence) / (params["eps_var"] + confidence)) ** params["p"]
+    capped = np.sign(mu) * np.minimum(np.abs(mu), params["cap"] * np.abs(dphi))
+    return (var * dphi + capped) / (lam * var + 1)

@@ -10,11 +10,11 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
-from qlap_mock.backend import MockBackend
-from qlap_mock.interpreter import Reading, build_lexicon, clear_caches, interpret
 
 from qlap_cli.interpretation import InterpretationRequest, validate_vector
 from qlap_cli.scenario import FeatureSpec, load_scenario
+from qlap_mock.backend import MockBackend
+from qlap_mock.interpreter import Reading, build_lexicon, clear_caches, interpret
 
 SPEED = FeatureSpec(
     "speed_desirability",

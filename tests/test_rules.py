@@ -4,6 +4,7 @@ import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
+
 from qlap_updaters import rules
 
 PAPER = dict(alpha=1.0, k=1.2, eps_prior=1e-6, eps_var=1e-3, p=2.0)

@@ -16,15 +16,12 @@ from pathlib import Path
 import numpy as np
 
 from qlap_cli.episode import run_episode
+from qlap_cli.metrics import nmse
 from qlap_cli.scenario import load_scenario
 from qlap_driving.domain import DrivingDomain
 
 SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "driving"
 SEED = 674346514
-
-
-def nmse_sum(theta: np.ndarray, truth: np.ndarray) -> float:
-    return float(((theta / np.linalg.norm(theta) - truth / np.linalg.norm(truth)) ** 2).sum())
 
 
 def main() -> None:
@@ -53,8 +50,8 @@ def main() -> None:
                 update=lambda i, theta, dphi: theta + 0.5 * dphi,
             )
             times.append(time.perf_counter() - start)
-        nmse = nmse_sum(ep.final_weights, scn.ground_truth)
-        print(f"{scn.name:<9} {min(times):7.3f} {np.mean(times):7.3f} {nmse:7.4f}")
+        error = nmse(ep.final_weights, scn.ground_truth)
+        print(f"{scn.name:<9} {min(times):7.3f} {np.mean(times):7.3f} {error:7.4f}")
 
 
 if __name__ == "__main__":

@@ -41,7 +41,7 @@ learning:
   cap: 5.0
   reference_eps: 1.0e-4
   lr:
-    # The authors' code runs pHRI at 0.5 (paper and README say 1.0); 0.5 reproduces their table.
+    # The authors' code runs pHRI at 0.5 (the paper and their README say 1.0); 0.5 reproduces their table.
     phri: 0.5
     masked: 1.0
 episode:
@@ -79,7 +79,7 @@ simulation:
     learning_rate: 0.03
     control_bound: 1.5
     warm_start: false
-  # The authors' code, not the paper's text (docs/driving_fidelity.md).
+  # The authors' code, not the paper's text (README, "Paper vs the authors' code").
   fidelity:
     learner_sees_cars: false
     planner_friction: 0.0

@@ -14,11 +14,11 @@ import time
 from dataclasses import replace
 
 import numpy as np
-from qlap_mock import interpreter
-from qlap_mock.backend import MockBackend
 
 from qlap_cli.interpretation import InterpretationRequest
 from qlap_cli.scenario import FeatureSpec
+from qlap_mock import interpreter
+from qlap_mock.backend import MockBackend
 
 FEATURES = (
     FeatureSpec("speed_desirability", "speed", ("speed", "fast", "slow", "slow down", "hurry")),

@@ -15,7 +15,13 @@ from qlap_cli.registry import Entry, Registry
 
 # Built-ins are registered like any plugin but never listed as entry points too (pluggy would
 # see the module twice and refuse it).
-DEFAULT_PLUGINS = ("qlap_updaters", "qlap_mock", "qlap_driving")
+DEFAULT_PLUGINS = (
+    "qlap_updaters",
+    "qlap_mock",
+    "qlap_driving",
+    "qlap_litellm",
+    "qlap_robosuite",
+)
 
 pm = pluggy.PluginManager("qlap")
 pm.add_hookspecs(hookspecs)

@@ -1,0 +1,45 @@
+"""Seconds per robosuite two-block episode (QuickLAP, mock backend), after the first.
+
+    python benchmarks/bench_robosuite.py [--repeat 2] [--method quicklap]
+
+The first episode of a process also builds the robosuite environment (a few seconds) and, on a
+machine's very first run, JIT-compiles robosuite's numba kernels (about 20 s, cached in
+``__pycache__`` or ``NUMBA_CACHE_DIR`` afterwards); it is reported separately.
+"""
+
+from __future__ import annotations
+
+import argparse
+import time
+from pathlib import Path
+
+import numpy as np
+
+from qlap_cli import assemble, runner
+
+SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "robosuite" / "two_block.yaml"
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--repeat", type=int, default=2)
+    parser.add_argument("--method", default="quicklap")
+    args = parser.parse_args()
+    scn = assemble.scenario(SCENARIO)
+    upd = assemble.updater(args.method)
+    lm = assemble.backend(scn, "mock") if upd.uses_language else None
+    start = time.perf_counter()
+    domain = assemble.domain(scn)
+    first = runner.run(scn, domain, upd, lm)
+    print(f"first episode (builds the environment): {time.perf_counter() - start:6.2f} s")
+    times = []
+    for _ in range(args.repeat):
+        result = runner.run(scn, domain, upd, lm)
+        times.append(result.wall_s)
+    same = np.array_equal(result.final_weights, first.final_weights)
+    print(f"later episodes: best {min(times):6.2f} s, mean {np.mean(times):6.2f} s")
+    print(f"{args.method} NMSE {result.as_dict()['nmse']:.4f} (repeatable: {same})")
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,21 @@
+"""The ``robosuite`` domain: the paper's two-block pick-and-place with a Panda arm.
+
+Importing this module imports no simulator: robosuite loads only when a scenario's simulation
+is built (``pip install -e ".[robot]"``).
+"""
+
+from __future__ import annotations
+
+from qlap_cli.hookspecs import hookimpl
+from qlap_robosuite.config import FEATURES
+
+
+@hookimpl
+def register_domains(register):
+    register(
+        "robosuite",
+        "qlap_robosuite.domain:RobosuiteDomain",
+        features=FEATURES,
+        extra="robot",
+        description="Panda pick-and-place past a green block and keep-out Zone C (robosuite)",
+    )

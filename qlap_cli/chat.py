@@ -85,7 +85,9 @@ class ChatBackend(LanguageBackend):
             "latency_s": [],
         }
         names = request.feature_names
-        for attempt in range(self.retries_on_bad_reply + 1):
+        attempt = 0
+        while True:
+            attempt += 1
             started = time.perf_counter()
             reply = self.complete(messages, temperature=prompts.temperature(template))
             trace["latency_s"].append(round(time.perf_counter() - started, 4))
@@ -97,9 +99,9 @@ class ChatBackend(LanguageBackend):
                     for key, (lo, hi) in keys.items()
                 }
             except InterpretationError as err:
-                if attempt == self.retries_on_bad_reply:
+                if attempt > self.retries_on_bad_reply:
                     raise InterpretationError(
-                        f"{template}: {err} (after {attempt + 1} replies)"
+                        f"{template}: {err} (after {attempt} replies)", trace=trace
                     ) from None
                 messages = [
                     *messages,
@@ -113,4 +115,3 @@ class ChatBackend(LanguageBackend):
                 continue
             trace["repairs"].extend(repairs)
             return StageResult(values={k: v.tolist() for k, v in values.items()}, trace=trace)
-        raise AssertionError("unreachable")

@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from pathlib import Path
+from typing import Any
 
 
 class QlapError(Exception):
@@ -37,7 +39,15 @@ class MissingExtraError(QlapError):
 
 
 class InterpretationError(QlapError):
-    """A language backend's reply could not be turned into a valid interpretation."""
+    """A language backend's reply could not be turned into a valid interpretation.
+
+    ``trace`` holds what was sent and received (raw replies, prompt hash), so a recorded
+    fallback shows what the model actually said.
+    """
+
+    def __init__(self, message: str, *, trace: Mapping[str, Any] | None = None) -> None:
+        super().__init__(message)
+        self.trace = dict(trace) if trace else {}
 
 
 class BackendError(QlapError):

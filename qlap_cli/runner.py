@@ -121,6 +121,7 @@ def run(
     def update(index: int, theta: np.ndarray, dphi: np.ndarray) -> np.ndarray:
         interp = None
         reason = None
+        failed_trace: dict[str, Any] = {}
         if interpreter is not None:
             try:
                 interp = interpreter.interpret(
@@ -128,6 +129,7 @@ def run(
                 )
             except (InterpretationError, BackendError) as err:
                 reason = str(err)
+                failed_trace = getattr(err, "trace", {})
         if reason is None:
             delta = updater.delta(
                 UpdateInputs(
@@ -142,7 +144,10 @@ def run(
                 reason = f"the {updater.name} update was not finite"
         if reason is not None:
             delta = scn.learning.alpha * dphi
-            fallbacks.append({"update": index + 1, "reason": reason})
+            fallback = {"update": index + 1, "reason": reason}
+            if failed_trace:
+                fallback["trace"] = jsonable(failed_trace)
+            fallbacks.append(fallback)
         interpretations.append(
             None
             if interp is None

@@ -117,6 +117,8 @@ def test_faults_end_in_retries_repairs_or_recorded_fallbacks(server, tmp_path, m
     data = result_of(run(server, tmp_path / "out", None))
     assert [f["update"] for f in data["fallbacks"]] == [1, 3]
     assert "'gate' for lane_alignment is 2, outside [0.0, 1.0]" in data["fallbacks"][0]["reason"]
+    # The fallback keeps what the model actually said, for the post-mortem.
+    assert data["fallbacks"][0]["trace"]["replies"] == ["no idea", '{"gate": [1, 2, 3, 4]}']
     assert "HTTP 500" in data["fallbacks"][1]["reason"]
     assert "after 2 attempts" in data["fallbacks"][1]["reason"]
     assert server.count() == 2 + 3 + 2 + 2

@@ -8,7 +8,6 @@ scenario never imports a simulator.
 
 from __future__ import annotations
 
-import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -18,6 +17,7 @@ import numpy as np
 import yaml
 
 from qlap_cli.errors import ScenarioError
+from qlap_cli.fields import FieldReader, describe
 
 SCHEMA_VERSION = 1
 
@@ -161,8 +161,7 @@ def parse_scenario(
 ) -> Scenario:
     """Validate an already-parsed YAML mapping (see :func:`load_scenario`)."""
     v = _Validator(path)
-    top = v.mapping(raw, None)
-    v.no_unknown_keys(top, TOP_LEVEL_KEYS, None)
+    top = v.mapping(raw, None, tuple(TOP_LEVEL_KEYS))
     version = top.get("schema_version", SCHEMA_VERSION)
     if version != SCHEMA_VERSION:
         raise v.error("schema_version", f"is {version!r}; this qlap reads version {SCHEMA_VERSION}")
@@ -176,8 +175,7 @@ def parse_scenario(
             raise v.error("domain", str(err)) from None
     features = v.features(v.required(top, "features"), known)
     names = tuple(f.name for f in features)
-    weights = v.mapping(v.required(top, "weights"), "weights")
-    v.no_unknown_keys(weights, WEIGHT_KEYS, "weights")
+    weights = v.mapping(v.required(top, "weights"), "weights", WEIGHT_KEYS)
     initial = v.weight_vector(v.required(weights, "initial", "weights"), names, "weights.initial")
     truth_raw = v.required(weights, "ground_truth", "weights")
     truth = v.weight_vector(truth_raw, names, "weights.ground_truth")
@@ -212,57 +210,16 @@ def parse_scenario(
     )
 
 
-class _Validator:
-    """Small helpers that raise :class:`ScenarioError` naming the file and field."""
+class _Validator(FieldReader):
+    """The core's part of a scenario: features, weights, learning, episode, language."""
 
     def __init__(self, path: Path | None) -> None:
-        self.path = path
-
-    def error(self, field_name: str | None, message: str) -> ScenarioError:
-        return ScenarioError(self.path, field_name, message)
-
-    def required(self, mapping: Mapping[str, Any], key: str, parent: str | None = None) -> Any:
-        if key not in mapping or mapping[key] is None:
-            name = f"{parent}.{key}" if parent else key
-            raise self.error(name, "is required but missing")
-        return mapping[key]
-
-    def mapping(self, value: Any, name: str | None) -> Mapping[str, Any]:
-        if not isinstance(value, Mapping):
-            raise self.error(name, f"must be a mapping of keys to values, not {_kind(value)}")
-        return value
-
-    def no_unknown_keys(self, mapping: Mapping[str, Any], allowed, name: str | None) -> None:
-        for key in mapping:
-            if key not in allowed:
-                where = f"{name}.{key}" if name else str(key)
-                raise self.error(where, f"unknown key; expected one of {', '.join(allowed)}")
-
-    def string(self, value: Any, name: str) -> str:
-        if not isinstance(value, str):
-            raise self.error(name, f"must be text, not {_kind(value)}")
-        return value
+        super().__init__(lambda name, message: ScenarioError(path, name, message))
 
     def string_list(self, value: Any, name: str) -> list[str]:
         if not isinstance(value, list):
-            raise self.error(name, f"must be a list of text, not {_kind(value)}")
+            raise self.error(name, f"must be a list of text, not {describe(value)}")
         return [self.string(item, f"{name}[{i}]") for i, item in enumerate(value)]
-
-    def number(self, value: Any, name: str, *, minimum: float | None = None) -> float:
-        if isinstance(value, bool) or not isinstance(value, int | float):
-            raise self.error(name, f"must be a number, not {_kind(value)}")
-        if not math.isfinite(value):
-            raise self.error(name, f"must be a finite number, not {value}")
-        if minimum is not None and value < minimum:
-            raise self.error(name, f"must be at least {minimum}, not {value}")
-        return float(value)
-
-    def integer(self, value: Any, name: str, *, minimum: int | None = None) -> int:
-        if isinstance(value, bool) or not isinstance(value, int):
-            raise self.error(name, f"must be a whole number, not {_kind(value)}")
-        if minimum is not None and value < minimum:
-            raise self.error(name, f"must be at least {minimum}, not {value}")
-        return value
 
     def features(self, value: Any, known: Sequence[str] | None) -> tuple[FeatureSpec, ...]:
         if not isinstance(value, list) or not value:
@@ -270,8 +227,7 @@ class _Validator:
         specs: list[FeatureSpec] = []
         for i, item in enumerate(value):
             where = f"features[{i}]"
-            item = self.mapping(item, where)
-            self.no_unknown_keys(item, FEATURE_KEYS, where)
+            item = self.mapping(item, where, FEATURE_KEYS)
             name = self.string(self.required(item, "name", where), f"{where}.name")
             if known is not None and name not in known:
                 raise self.error(
@@ -280,9 +236,7 @@ class _Validator:
                 )
             if any(s.name == name for s in specs):
                 raise self.error(f"{where}.name", f"feature '{name}' is listed twice")
-            hazard = item.get("hazard", False)
-            if not isinstance(hazard, bool):
-                raise self.error(f"{where}.hazard", f"must be true or false, not {_kind(hazard)}")
+            hazard = self.boolean(item.get("hazard", False), f"{where}.hazard")
             specs.append(
                 FeatureSpec(
                     name=name,
@@ -311,13 +265,11 @@ class _Validator:
                 )
             items = [self.number(x, f"{name}[{i}]") for i, x in enumerate(value)]
         else:
-            raise self.error(name, f"must map each feature to a number, not {_kind(value)}")
+            raise self.error(name, f"must map each feature to a number, not {describe(value)}")
         return np.array(items, dtype=float)
 
     def learning(self, value: Any) -> LearningParams:
-        value = self.mapping(value, "learning")
-        allowed = [f.name for f in fields(LearningParams)]
-        self.no_unknown_keys(value, allowed, "learning")
+        value = self.mapping(value, "learning", [f.name for f in fields(LearningParams)])
         kwargs: dict[str, Any] = {}
         for key, item in value.items():
             if key == "lr":
@@ -333,8 +285,7 @@ class _Validator:
         return params
 
     def episode(self, value: Any) -> EpisodeSpec:
-        value = self.mapping(value, "episode")
-        self.no_unknown_keys(value, ("steps", "windows"), "episode")
+        value = self.mapping(value, "episode", ("steps", "windows"))
         default = EpisodeSpec()
         steps = self.integer(value.get("steps", default.steps), "episode.steps", minimum=1)
         raw_windows = value.get("windows", [list(w) for w in default.windows])
@@ -359,24 +310,9 @@ class _Validator:
         return EpisodeSpec(steps=steps, windows=tuple(windows))
 
     def llm(self, value: Any) -> LLMSpec:
-        value = self.mapping(value, "llm")
-        self.no_unknown_keys(value, LLM_KEYS, "llm")
+        value = self.mapping(value, "llm", LLM_KEYS)
         out = {}
         for key in LLM_KEYS:
             if value.get(key) is not None:
                 out[key] = self.string(value[key], f"llm.{key}")
         return LLMSpec(**out)
-
-
-def _kind(value: Any) -> str:
-    if value is None:
-        return "nothing"
-    if isinstance(value, bool):
-        return f"the boolean {value}"
-    if isinstance(value, str):
-        return f"the text {value!r}"
-    if isinstance(value, list):
-        return "a list"
-    if isinstance(value, Mapping):
-        return "a mapping"
-    return f"{type(value).__name__} {value!r}"

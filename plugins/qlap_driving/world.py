@@ -9,11 +9,11 @@ from __future__ import annotations
 
 import math
 import random
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from qlap_cli.errors import ScenarioError
+from qlap_cli.fields import ErrorFactory, FieldReader
 
 FEATURES = (
     "speed_desirability",
@@ -224,8 +224,6 @@ FIDELITY_KEYS = (
     "car_feature",
 )
 
-ErrorFactory = Callable[[str, str], ScenarioError]
-
 
 def parse_world(raw: Any, feature_names: Sequence[str], error: ErrorFactory) -> WorldConfig:
     """Validate the ``simulation:`` mapping; ``error(field, message)`` builds the exception."""
@@ -319,8 +317,10 @@ def _jitter(p: _Parser, raw: Any) -> Jitter | None:
     j = p.mapping(raw, where, JITTER_KEYS)
     d = Jitter()
     return Jitter(
-        cones_from=p.integer(j.get("cones_from", d.cones_from), f"{where}.cones_from"),
-        puddles_from=p.integer(j.get("puddles_from", d.puddles_from), f"{where}.puddles_from"),
+        cones_from=p.integer(j.get("cones_from", d.cones_from), f"{where}.cones_from", minimum=0),
+        puddles_from=p.integer(
+            j.get("puddles_from", d.puddles_from), f"{where}.puddles_from", minimum=0
+        ),
         x=p.number(j.get("x", d.x), f"{where}.x", minimum=0.0),
         y=p.number(j.get("y", d.y), f"{where}.y", minimum=0.0),
     )
@@ -369,64 +369,8 @@ def _fidelity(p: _Parser, raw: Any) -> Fidelity:
     return Fidelity(**kwargs)
 
 
-class _Parser:
-    def __init__(self, error: ErrorFactory) -> None:
-        self.error = error
-
-    def mapping(self, value: Any, where: str, keys: Sequence[str]) -> Mapping[str, Any]:
-        if not isinstance(value, Mapping):
-            raise self.error(where, f"must be a mapping with keys {', '.join(keys)}")
-        for key in value:
-            if key not in keys:
-                raise self.error(
-                    f"{where}.{key}", f"unknown key; expected one of {', '.join(keys)}"
-                )
-        return value
-
-    def required(self, mapping: Mapping[str, Any], key: str, where: str) -> Any:
-        if mapping.get(key) is None:
-            raise self.error(f"{where}.{key}", "is required but missing")
-        return mapping[key]
-
-    def sequence(self, value: Any, where: str) -> list[Any]:
-        if not isinstance(value, list):
-            raise self.error(where, "must be a list")
-        return value
-
-    def number(
-        self, value: Any, where: str, *, minimum: float | None = None, positive: bool = False
-    ) -> float:
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise self.error(where, f"must be a finite number, not {value!r}")
-        if positive and value <= 0:
-            raise self.error(where, f"must be positive, not {value}")
-        if minimum is not None and value < minimum:
-            raise self.error(where, f"must be at least {minimum}, not {value}")
-        return float(value)
-
-    def integer(self, value: Any, where: str, *, minimum: int = 0) -> int:
-        if isinstance(value, bool) or not isinstance(value, int) or value < minimum:
-            raise self.error(where, f"must be a whole number of at least {minimum}, not {value!r}")
-        return value
-
-    def boolean(self, value: Any, where: str) -> bool:
-        if not isinstance(value, bool):
-            raise self.error(where, f"must be true or false, not {value!r}")
-        return value
-
-    def choice(self, value: Any, where: str, options: Sequence[str]) -> str:
-        if value not in options:
-            raise self.error(where, f"is {value!r}; choose one of {', '.join(options)}")
-        return value
-
-    def numbers(self, value: Any, where: str, n: int, shape: str) -> list[float]:
-        if not isinstance(value, list) or len(value) != n:
-            raise self.error(where, f"must be {n} numbers {shape}, not {value!r}")
-        return [self.number(x, f"{where}[{i}]") for i, x in enumerate(value)]
+class _Parser(FieldReader):
+    """The shared field checks plus the road's own (points on the road)."""
 
     def point(self, value: Any, where: str, *, positive: bool = False) -> list[float]:
         if not isinstance(value, list | tuple) or len(value) != 2:

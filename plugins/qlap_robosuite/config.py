@@ -8,12 +8,11 @@ x = -0.56 facing +x, so +y is the robot's left.
 
 from __future__ import annotations
 
-import math
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from qlap_cli.errors import ScenarioError
+from qlap_cli.fields import ErrorFactory, FieldReader
 
 FEATURES = (
     "green_clearance",
@@ -130,7 +129,6 @@ class TaskConfig:
         return 1.0 / self.control_freq
 
 
-ErrorFactory = Callable[[str, str], ScenarioError]
 SIM_KEYS = tuple(f.name for f in fields(TaskConfig))
 
 
@@ -193,32 +191,12 @@ def parse_task(raw: Any, feature_names: Sequence[str], error: ErrorFactory) -> T
     return cfg
 
 
-class _Parser:
-    def __init__(self, error: ErrorFactory) -> None:
-        self.error = error
-
-    def mapping(self, value: Any, where: str, keys: Sequence[str]) -> Mapping[str, Any]:
-        if not isinstance(value, Mapping):
-            raise self.error(where, f"must be a mapping with keys {', '.join(keys)}")
-        for key in value:
-            if key not in keys:
-                raise self.error(
-                    f"{where}.{key}", f"unknown key; expected one of {', '.join(keys)}"
-                )
-        return value
+class _Parser(FieldReader):
+    """The shared field checks plus the table's own (places, zones, blocks)."""
 
     def number(self, value: Any, where: str, *, minimum: float | None = None) -> float:
-        if (
-            isinstance(value, bool)
-            or not isinstance(value, int | float)
-            or not math.isfinite(value)
-        ):
-            raise self.error(where, f"must be a finite number, not {value!r}")
-        if minimum is None and value <= 0:
-            raise self.error(where, f"must be positive, not {value}")
-        if minimum is not None and value < minimum:
-            raise self.error(where, f"must be at least {minimum}, not {value}")
-        return float(value)
+        # Sizes and gains here are positive unless a lower bound is given.
+        return super().number(value, where, minimum=minimum, positive=minimum is None)
 
     def on_table(self, x: float, y: float, where: str) -> None:
         # Keep things where the Panda reaches them and the table exists.

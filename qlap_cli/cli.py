@@ -193,11 +193,12 @@ def parse_command(
         _print_parse(report)
 
 
-def _console():
+def _console(stderr: bool = False):
     """A console for tables: the terminal's width, or 120 columns when output is piped."""
     from rich.console import Console
 
-    return Console(width=None if sys.stdout.isatty() else 120)
+    stream = sys.stderr if stderr else sys.stdout
+    return Console(stderr=stderr, width=None if stream.isatty() else 120)
 
 
 def _audio_path(text: str | None, audio: str | None):
@@ -450,8 +451,6 @@ def compare_command(
     """Run every (scenario, method, utterance, seed) episode; resume where a run stopped."""
     from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
-    from rich.console import Console
-
     from qlap_cli import compare, outputs, report
 
     if seeds is not None and seed_list is not None:
@@ -475,7 +474,7 @@ def compare_command(
     sweep_settings = compare.SweepSettings(
         backend=backend, backend_settings=settings, regret=regret
     )
-    console = Console(stderr=as_json)
+    console = _console(stderr=as_json)
     if network:
         executor = ThreadPoolExecutor(max_workers=max_concurrency)
     else:
@@ -509,12 +508,10 @@ def report_command(
     """Re-print a sweep's tables and redraw its figures from results.csv (finished or not)."""
     from pathlib import Path
 
-    from rich.console import Console
-
     from qlap_cli import report
 
     out_dir = Path(directory)
-    data = report.write_all(report.rows_from(out_dir), out_dir, Console(stderr=as_json))
+    data = report.write_all(report.rows_from(out_dir), out_dir, _console(stderr=as_json))
     if as_json:
         echo_json(data)
 

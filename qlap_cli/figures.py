@@ -41,7 +41,8 @@ def _grouped_bars(ax, groups: list[str], methods: list[str], cells: dict, label:
     )
     ax.set_ylabel("NMSE (sum form; lower is better)")
     ax.set_title(label)
-    ax.legend(title="method", fontsize=8)
+    # Outside the axes, so the legend never hides a bar.
+    ax.legend(title="method", fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     ax.grid(axis="y", alpha=0.3)
 
 

@@ -30,7 +30,8 @@ F = TypeVar("F", bound=Callable[..., Any])
 
 
 def user_errors(func: F) -> F:
-    """Print a :class:`QlapError` as one ``error:`` line on stderr and exit 1, no traceback."""
+    """Print a :class:`QlapError` as one ``error:`` line on stderr and exit 1 (Ctrl-C: 130),
+    never a traceback."""
 
     @functools.wraps(func)
     def wrapper(*args: Any, **kwargs: Any) -> Any:
@@ -39,6 +40,9 @@ def user_errors(func: F) -> F:
         except QlapError as err:
             typer.echo(f"error: {err}", err=True)
             raise typer.Exit(1) from None
+        except KeyboardInterrupt:
+            typer.echo("interrupted", err=True)
+            raise typer.Exit(130) from None
 
     return wrapper  # type: ignore[return-value]
 
@@ -479,15 +483,25 @@ def compare_command(
         executor = ThreadPoolExecutor(max_workers=max_concurrency)
     else:
         executor = ProcessPoolExecutor(max_workers=workers or compare.default_workers())
-    with executor, _sweep_progress(len(jobs)) as progress:
-        outcome = compare.sweep(
-            jobs,
-            sweep_settings,
-            out_dir,
-            executor=executor,
-            on_start=progress.skip,
-            on_done=progress.advance,
+    try:
+        with _sweep_progress(len(jobs)) as progress:
+            outcome = compare.sweep(
+                jobs,
+                sweep_settings,
+                out_dir,
+                executor=executor,
+                on_start=progress.skip,
+                on_done=progress.advance,
+            )
+    except KeyboardInterrupt:
+        executor.shutdown(wait=False, cancel_futures=True)
+        typer.echo(
+            f"interrupted: finished episodes are saved in {out_dir / compare.RESULTS}; "
+            "rerun the same command to resume",
+            err=True,
         )
+        raise typer.Exit(130) from None
+    executor.shutdown()
     console.print(
         f"{outcome.ran} episodes run, {outcome.skipped} already done, {outcome.failed} rows failed"
         f" → {out_dir / compare.RESULTS}"

@@ -474,7 +474,7 @@ def compare_command(
         probe = assemble.backend(scns[0], backend, **settings)
         network = bool(getattr(probe, "network", False))
     out_dir = outputs.output_dir(out)
-    jobs = compare.plan(scns, upds, words, seed_values)
+    jobs = compare.plan(scns, upds, words, seed_values, backend=backend, model=model)
     sweep_settings = compare.SweepSettings(
         backend=backend, backend_settings=settings, regret=regret
     )
@@ -503,7 +503,7 @@ def compare_command(
         raise typer.Exit(130) from None
     executor.shutdown()
     console.print(
-        f"{outcome.ran} episodes run, {outcome.skipped} already done, {outcome.failed} rows failed"
+        f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, {outcome.skipped} already done, {outcome.failed} rows failed"
         f" → {out_dir / compare.RESULTS}"
     )
     data = report.write_all(outcome.rows, out_dir, console)

@@ -8,6 +8,7 @@ language run once per (scenario, seed) and are reported under every utterance.
 from __future__ import annotations
 
 import csv
+import hashlib
 import os
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -24,6 +25,7 @@ from qlap_cli.errors import QlapError
 
 RESULTS = "results.csv"
 KEY_COLUMNS = ("scenario", "method", "utterance", "seed")
+TEXT_COLUMNS = (*KEY_COLUMNS, "status", "error", "fallback_reasons", "fingerprint")
 # The authors' seed derivation (numpy legacy generator seeded 859), so --seeds 5 gives their five.
 PAPER_SEED_BASE = 859
 
@@ -66,6 +68,7 @@ class Job:
     utterance: str | None
     seed: int
     reported_under: tuple[str, ...]
+    fingerprint: str = ""
 
 
 @dataclass(frozen=True)
@@ -80,18 +83,39 @@ def plan(
     methods: Sequence[Any],
     utterances: list[str] | None,
     seeds: Sequence[int],
+    *,
+    backend: str | None = None,
+    model: str | None = None,
 ) -> list[Job]:
-    """All episodes of a sweep, language-free rules once per (scenario, seed)."""
+    """All episodes of a sweep, language-free rules once per (scenario, seed).
+
+    Each job carries a fingerprint of what its numbers depend on (the scenario file's bytes,
+    and for language rules the backend and model), so a rerun after an edit re-runs the
+    episodes it changed instead of keeping stale rows.
+    """
     jobs = []
     for scn in scenarios:
         words = utterances if utterances is not None else list(scn.utterances)
-        for seed in seeds:
-            for upd in methods:
+        content = Path(scn.path).read_bytes() if scn.path else b""
+        lm = f"{backend or scn.llm.backend}:{model or scn.llm.model or ''}"
+        for upd in methods:
+            mark = _fingerprint(content, upd.name, lm if upd.uses_language else "")
+            for seed in seeds:
                 if upd.uses_language:
-                    jobs += [Job(scn.name, str(scn.path), upd.name, u, seed, (u,)) for u in words]
+                    jobs += [
+                        Job(scn.name, str(scn.path), upd.name, u, seed, (u,), mark) for u in words
+                    ]
                 else:
-                    jobs.append(Job(scn.name, str(scn.path), upd.name, None, seed, tuple(words)))
+                    jobs.append(
+                        Job(scn.name, str(scn.path), upd.name, None, seed, tuple(words), mark)
+                    )
     return jobs
+
+
+def _fingerprint(content: bytes, method: str, backend: str) -> str:
+    digest = hashlib.sha256(content)
+    digest.update(f"\0{method}\0{backend}".encode())
+    return digest.hexdigest()[:12]
 
 
 def row_key(row: dict[str, Any]) -> tuple[str, ...]:
@@ -168,7 +192,14 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
             "wall_s": round(time.perf_counter() - started, 4),
         }
     return [
-        {"scenario": job.scenario, "method": job.method, "utterance": u, "seed": job.seed, **base}
+        {
+            "scenario": job.scenario,
+            "method": job.method,
+            "utterance": u,
+            "seed": job.seed,
+            **base,
+            "fingerprint": job.fingerprint,
+        }
         for u in job.reported_under
     ]
 
@@ -189,8 +220,8 @@ def read_results(path: Path) -> list[dict[str, Any]]:
         ) from None
     if rows and not set(KEY_COLUMNS) <= set(rows[0]):
         raise QlapError(f"{path}: is not a qlap results file (no {', '.join(KEY_COLUMNS)} columns)")
-    # Key columns stay text (an utterance may look like a number); seeds compare as text too.
-    return [{k: (v if k in KEY_COLUMNS else _number(v)) for k, v in row.items()} for row in rows]
+    # Keys and labels stay text (an utterance or a fingerprint may look like a number).
+    return [{k: (v if k in TEXT_COLUMNS else _number(v)) for k, v in row.items()} for row in rows]
 
 
 def _number(text: str | None) -> Any:
@@ -240,8 +271,18 @@ def sweep(
     finished job with its rows.
     """
     path = out_dir / RESULTS
-    existing = {row_key(r): r for r in read_results(path) if r.get("status") == "ok"}
-    todo = [j for j in jobs if not all(k in existing for k in job_keys(j))]
+    existing = {row_key(r): r for r in read_results(path)}
+
+    def done(job: Job) -> bool:
+        rows_of = [existing.get(k) for k in job_keys(job)]
+        return all(
+            r is not None
+            and r.get("status") == "ok"
+            and str(r.get("fingerprint")) == job.fingerprint
+            for r in rows_of
+        )
+
+    todo = [j for j in jobs if not done(j)]
     if on_start is not None:
         on_start(len(jobs) - len(todo))
     rows = dict(existing)
@@ -267,8 +308,12 @@ def sweep(
         for future in pending:
             future.cancel()
         raise
+    planned = {k for j in jobs for k in job_keys(j)}
     return SweepOutcome(
-        rows=list(_ordered(rows, jobs)), ran=len(todo), skipped=len(jobs) - len(todo), failed=failed
+        rows=[r for r in _ordered(rows, jobs) if row_key(r) in planned],
+        ran=len(todo),
+        skipped=len(jobs) - len(todo),
+        failed=failed,
     )
 
 

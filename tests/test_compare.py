@@ -120,6 +120,23 @@ def test_a_failing_episode_is_recorded_and_the_sweep_goes_on(tmp_path, monkeypat
     assert "simulation.planner.iterations" in by["broken"]["error"]
 
 
+def test_an_edited_scenario_is_rerun_not_reused(tmp_path):
+    scenario = short_scenario(tmp_path)
+    out = tmp_path / "out"
+    args = ["compare", scenario, "--methods", "phri", "--out", str(out), "--workers", "1"]
+    assert runner.invoke(app, args).exit_code == 0
+    before = read_rows(out)[0]
+    raw = yaml.safe_load(Path(scenario).read_text())
+    raw["weights"]["initial"]["cone_distance"] = 5.0
+    Path(scenario).write_text(yaml.safe_dump(raw, sort_keys=False))
+    again = runner.invoke(app, args)
+    assert "1 episode run, 0 already done" in again.output
+    after = read_rows(out)[0]
+    assert after["fingerprint"] != before["fingerprint"]
+    assert after["w_cone_distance"] != before["w_cone_distance"]
+    assert len(read_rows(out)) == 6
+
+
 def test_bad_flags_are_one_line(tmp_path):
     cases = [
         (["--methods", "phri,telepathy"], "--methods: unknown updater 'telepathy'"),

@@ -503,7 +503,8 @@ def compare_command(
         raise typer.Exit(130) from None
     executor.shutdown()
     console.print(
-        f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, {outcome.skipped} already done, {outcome.failed} rows failed"
+        f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
+        f"{outcome.skipped} already done, {outcome.failed} rows failed"
         f" → {out_dir / compare.RESULTS}"
     )
     data = report.write_all(outcome.rows, out_dir, console)

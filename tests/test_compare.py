@@ -15,6 +15,7 @@ from typer.testing import CliRunner
 
 from qlap_cli import compare
 from qlap_cli.cli import app
+from qlap_cli.errors import QlapError
 
 pytestmark = pytest.mark.driving
 ROOT = Path(__file__).resolve().parents[1]
@@ -148,6 +149,31 @@ def test_bad_flags_are_one_line(tmp_path):
         result = runner.invoke(app, ["compare", "driving/c", *extra, "--out", str(tmp_path / "o")])
         assert result.exit_code == 1, result.output
         assert message in result.stderr and result.stderr.count("\n") == 1
+
+
+def test_utterances_from_yaml_and_bad_lists():
+    assert compare.read_utterances("paper") is None
+
+
+@pytest.mark.parametrize(
+    ("text", "expected"),
+    [
+        (
+            '- "Mind the cone."\n- Slow down.\n- "Mind the cone."\n',
+            ["Mind the cone.", "Slow down."],
+        ),
+        ("just: a mapping\n", "must be a YAML list of non-empty strings"),
+        ("- ''\n", "must be a YAML list of non-empty strings"),
+    ],
+)
+def test_utterance_yaml_file(tmp_path, text, expected):
+    path = tmp_path / "words.yaml"
+    path.write_text(text)
+    if isinstance(expected, list):
+        assert compare.read_utterances(str(path)) == expected
+    else:
+        with pytest.raises(QlapError, match=expected):
+            compare.read_utterances(str(path))
 
 
 def test_utterance_file_and_seed_list(tmp_path):

@@ -4,7 +4,7 @@ OpenAI-compatible server that sleeps before every answer.
 
 Prints the sweep's wall time beside the serial sum of the calls' latencies (what the sweep
 would spend waiting if its calls ran one after another), and beside the wall time of the same
-sweep against an instant server (the simulation's own cost, which threads cannot overlap).
+sweep against an instant server (the simulation's own cost, which waiting cannot hide).
 Usage: python benchmarks/bench_llm_concurrency.py [--delay 0.5] [--max-concurrency 8]
 """
 
@@ -69,7 +69,7 @@ def main() -> None:
     args = parser.parse_args()
     wall, server, rows = sweep(args.delay, args.max_concurrency)
     # The same sweep against an instant server: the cost that is not waiting (simulation,
-    # imports, figures), which threads sharing one interpreter cannot overlap.
+    # imports, figures), bounded by the machine's cores.
     instant, _, _ = sweep(0.0, args.max_concurrency)
     fallbacks = sum(int(r["fallbacks"]) for r in rows)
     print(

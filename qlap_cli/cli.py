@@ -443,7 +443,9 @@ def compare_command(
     max_concurrency: Annotated[
         int,
         typer.Option(
-            "--max-concurrency", min=1, help="Episodes in flight at once with a network backend."
+            "--max-concurrency",
+            min=1,
+            help="Episodes in flight at once (one process each) with a network backend.",
         ),
     ] = 8,
     out: Annotated[
@@ -453,7 +455,7 @@ def compare_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Run every (scenario, method, utterance, seed) episode; resume where a run stopped."""
-    from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
+    from concurrent.futures import ProcessPoolExecutor
 
     from qlap_cli import compare, outputs, report
 
@@ -480,7 +482,9 @@ def compare_command(
     )
     console = _console(stderr=as_json)
     if network:
-        executor = ThreadPoolExecutor(max_workers=max_concurrency)
+        # Episodes waiting on a model: one process each, so their simulation CPU spreads over
+        # the cores too; forked children inherit the client library the probe imported.
+        executor = ProcessPoolExecutor(max_workers=max_concurrency, mp_context=_fork_context())
     else:
         executor = ProcessPoolExecutor(max_workers=workers or compare.default_workers())
     try:
@@ -529,6 +533,14 @@ def report_command(
     data = report.write_all(report.rows_from(out_dir), out_dir, _console(stderr=as_json))
     if as_json:
         echo_json(data)
+
+
+def _fork_context():
+    """Fork where the platform has it (no re-import per worker), else the default."""
+    import multiprocessing
+
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods else None)
 
 
 def _seed_list(text: str) -> list[int]:

@@ -150,7 +150,7 @@ def test_the_key_never_reaches_any_file_the_run_wrote(server, tmp_path, monkeypa
     assert DUMMY_KEY not in outcome.output
 
 
-def test_compare_runs_network_episodes_in_threads_and_replays_from_the_cache(server, tmp_path):
+def test_compare_runs_network_episodes_concurrently_and_replays_from_the_cache(server, tmp_path):
     words = tmp_path / "words.txt"
     words.write_text("Steer clear of the cone.\nAvoid the cone.\nMind the cones.\n")
     args = (

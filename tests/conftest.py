@@ -11,8 +11,18 @@ def pytest_configure(config):
 
 @pytest.fixture(autouse=True)
 def _isolated_env(monkeypatch, tmp_path):
+    # No test sees the developer's keys, reply cache or backend settings.
     monkeypatch.setenv("QLAP_USER_PATH", str(tmp_path / "qlap-user"))
-    monkeypatch.delenv("OPENAI_API_KEY", raising=False)
+    monkeypatch.setenv("QLAP_CACHE_DIR", str(tmp_path / "default-cache"))
+    for var in (
+        "OPENAI_API_KEY",
+        "QLAP_LOCAL_MODEL",
+        "QLAP_LOCAL_API_BASE",
+        "QLAP_LOCAL_API_KEY",
+        "QLAP_LLM_TIMEOUT",
+        "QLAP_LLM_RETRIES",
+    ):
+        monkeypatch.delenv(var, raising=False)
 
 
 @pytest.fixture

@@ -28,13 +28,6 @@ DUMMY_KEY = "sk-test-0123456789abcdefDUMMY"
 PARSE_REQUESTS = 4
 
 
-@pytest.fixture(autouse=True)
-def _quiet_env(monkeypatch, tmp_path):
-    monkeypatch.setenv("QLAP_CACHE_DIR", str(tmp_path / "default-cache"))
-    for var in ("QLAP_LOCAL_MODEL", "QLAP_LOCAL_API_BASE", "QLAP_LLM_TIMEOUT", "QLAP_LLM_RETRIES"):
-        monkeypatch.delenv(var, raising=False)
-
-
 @pytest.fixture
 def server():
     with FakeOpenAI(gate=GATE, mu=MU, confidence=CONFIDENCE) as fake:

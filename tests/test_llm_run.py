@@ -25,13 +25,6 @@ INTERVENTIONS = 4  # scenario C's windows
 REQUESTS = 2 * INTERVENTIONS  # LM_att and LM_pref at each
 
 
-@pytest.fixture(autouse=True)
-def _quiet_env(monkeypatch, tmp_path):
-    monkeypatch.setenv("QLAP_CACHE_DIR", str(tmp_path / "default-cache"))
-    for var in ("QLAP_LOCAL_MODEL", "QLAP_LOCAL_API_BASE", "QLAP_LLM_TIMEOUT", "QLAP_LLM_RETRIES"):
-        monkeypatch.delenv(var, raising=False)
-
-
 @pytest.fixture
 def server():
     with FakeOpenAI(gate=GATE, mu=MU, confidence=CONFIDENCE) as fake:

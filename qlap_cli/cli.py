@@ -6,7 +6,6 @@ import functools
 import json
 import math
 import sys
-import time
 from collections.abc import Callable
 from typing import Annotated, Any, TypeVar
 
@@ -17,6 +16,7 @@ import typer
 from qlap_cli import assemble, plugins
 from qlap_cli.errors import QlapError
 from qlap_cli.keys import keys_app
+from qlap_cli.progress import EpisodeProgress, SweepProgress
 
 app = typer.Typer(
     name="qlap",
@@ -315,7 +315,9 @@ def run_command(
     out_dir = outputs.output_dir(out) if out else None
     render_path = _render_path(render) if render else None
     dom = assemble.domain(scn)
-    with _progress(scn.episode.steps * (2 if regret else 1), f"{scn.name} {upd.name}") as advance:
+    with EpisodeProgress(
+        scn.episode.steps * (2 if regret else 1), f"{scn.name} {upd.name}"
+    ) as advance:
         result = runner.run(scn, dom, upd, lm, utterance=utterance, seed=seed, progress=advance)
         if regret:
             oracle = runner.run(
@@ -343,33 +345,6 @@ def _render_path(render: str):
     if path.parent and not path.parent.exists():
         raise QlapError(f"--render {render}: the folder {path.parent} does not exist")
     return path
-
-
-class _progress:
-    """A rich progress bar on stderr while an episode runs (silent when not a terminal)."""
-
-    def __init__(self, total: int, label: str) -> None:
-        from rich.console import Console
-        from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
-
-        console = Console(stderr=True)
-        self.bar = Progress(
-            TextColumn("{task.description}"),
-            BarColumn(),
-            TextColumn("{task.completed}/{task.total} steps"),
-            TimeElapsedColumn(),
-            console=console,
-            disable=not console.is_terminal,
-            transient=True,
-        )
-        self.task = self.bar.add_task(label, total=total)
-
-    def __enter__(self):
-        self.bar.start()
-        return lambda _step: self.bar.advance(self.task)
-
-    def __exit__(self, *exc) -> None:
-        self.bar.stop()
 
 
 def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
@@ -488,7 +463,7 @@ def compare_command(
     else:
         executor = ProcessPoolExecutor(max_workers=workers or compare.default_workers())
     try:
-        with _sweep_progress(len(jobs)) as progress:
+        with SweepProgress(len(jobs)) as progress:
             outcome = compare.sweep(
                 jobs,
                 sweep_settings,
@@ -551,53 +526,6 @@ def _seed_list(text: str) -> list[int]:
     if not values or any(v < 0 for v in values):
         raise QlapError(f"--seed-list {text!r}: give one or more non-negative whole numbers")
     return list(dict.fromkeys(values))
-
-
-class _sweep_progress:
-    """Progress of a sweep on stderr: done/total, rate, ETA and a live failure count."""
-
-    def __init__(self, total: int) -> None:
-        from rich.console import Console
-        from rich.progress import (
-            BarColumn,
-            MofNCompleteColumn,
-            Progress,
-            TextColumn,
-            TimeRemainingColumn,
-        )
-
-        console = Console(stderr=True)
-        self.failed = 0
-        self.bar = Progress(
-            TextColumn("episodes"),
-            BarColumn(),
-            MofNCompleteColumn(),
-            TextColumn("{task.fields[rate]}"),
-            TimeRemainingColumn(),
-            TextColumn("[red]{task.fields[failed]} failed"),
-            console=console,
-            disable=not console.is_terminal,
-        )
-        self.task = self.bar.add_task("sweep", total=total, rate="", failed=0)
-        self.started = None
-
-    def __enter__(self) -> _sweep_progress:
-        self.started = time.perf_counter()
-        self.ran = 0
-        self.bar.start()
-        return self
-
-    def skip(self, skipped: int) -> None:
-        self.bar.update(self.task, advance=skipped)
-
-    def advance(self, job: Any, rows: list[dict[str, Any]]) -> None:
-        self.failed += sum(r["status"] != "ok" for r in rows)
-        self.ran += 1
-        rate = self.ran / max(time.perf_counter() - self.started, 1e-9)
-        self.bar.update(self.task, advance=1, failed=self.failed, rate=f"{rate:.1f} episodes/s")
-
-    def __exit__(self, *exc) -> None:
-        self.bar.stop()
 
 
 app.add_typer(keys_app, name="keys")

@@ -30,8 +30,8 @@ vehicle dynamics and collisions never run. Action ``[acceleration, heading rate]
 the scenario planner's control bound (±1.5). Observation ``[x, y, speed, heading, *features]``
 (float32, simulator units); ``info`` holds ``step``, ``ego`` (the exact float64 state) and
 ``rewards`` (the feature values by name, highway-env's convention). Reward
-``weights · features`` of the state reached. The episode terminates after the scenario's
-``episode.steps`` steps (a fixed-horizon task, as in the paper). gymnasium's ``check_env``
+``weights · features`` of the state reached. The episode is truncated after the scenario's
+``episode.steps`` steps (a time limit: it never terminates on its own). gymnasium's ``check_env``
 passes; it only warns that the action box is not [-1, 1] and the features are unbounded.
 
 Coordinates: our x is lateral (growing to the driver's right) and y longitudinal; highway-env's
@@ -189,11 +189,12 @@ class DrivingEnv(AbstractEnv):
         self.time += self.domain.config.dt
         self.steps += 1
         obs = self.observation_type.observe()
-        terminated = self.steps >= self.scenario.episode.steps
+        # The observation has no clock, so the episode's length is a time limit: truncated.
+        truncated = self.steps >= self.scenario.episode.steps
         info = self._info(obs, control)
         if self.render_mode == "human":
             self.render()
-        return obs, self._reward(control), terminated, False, info
+        return obs, self._reward(control), False, truncated, info
 
     def _reward(self, action: Any) -> float:
         return float(self.weights @ self.features)

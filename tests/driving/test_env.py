@@ -78,12 +78,12 @@ def test_highway_objects_mirror_the_world_scaled():
     assert not any(o.solid for o in env.road.objects)  # like Landmarks: never crash a car
 
 
-def test_terminates_at_the_scenario_length_and_clips_actions():
+def test_truncates_at_the_scenario_length_and_clips_actions():
     env = make({"scenario": short_c(steps=60, windows=[(10, 20)])})
     env.reset()
     for _ in range(59):
-        assert not env.step([0.0, 0.0])[2]
-    assert env.step([0.0, 0.0])[2]
+        assert env.step([0.0, 0.0])[2:4] == (False, False)
+    assert env.step([0.0, 0.0])[2:4] == (False, True)
     a, b = make({"scenario": short_c()}), make({"scenario": short_c()})
     a.reset(), b.reset()
     assert a.step([9.0, -9.0])[4]["ego"] == b.step([1.5, -1.5])[4]["ego"]

@@ -25,6 +25,12 @@ def resolve_scenario_path(spec: str | Path) -> Path:
     return path
 
 
+def builtin_scenarios() -> list[str]:
+    """Short names of the scenarios shipped with qlap (``driving/c``, ...), sorted."""
+    root = Path(str(files("qlap_scenarios")))
+    return sorted(p.relative_to(root).with_suffix("").as_posix() for p in root.rglob("*.yaml"))
+
+
 def scenario(spec: str | Path) -> Scenario:
     """Load a scenario and check its domain is installed and has every listed feature."""
     registry = plugins.domains()

@@ -130,6 +130,38 @@ def plugins_command(
     _console().print(table)
 
 
+@app.command("scenarios")
+@user_errors
+def scenarios_command(
+    as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+) -> None:
+    """List the built-in scenarios: their short names, domains, features and utterances."""
+    rows = []
+    for name in assemble.builtin_scenarios():
+        scn = assemble.scenario(name)
+        rows.append(
+            {
+                "name": name,
+                "title": scn.title,
+                "domain": scn.domain,
+                "features": list(scn.feature_names),
+                "utterances": list(scn.utterances),
+                "path": str(scn.path),
+            }
+        )
+    if as_json:
+        echo_json(rows)
+        return
+    from rich.table import Table
+
+    table = Table(title="built-in scenarios (use the name wherever a scenario path goes)")
+    for column in ("name", "title", "domain", "features"):
+        table.add_column(column)
+    for row in rows:
+        table.add_row(row["name"], row["title"], row["domain"], ", ".join(row["features"]))
+    _console().print(table)
+
+
 @app.command("parse")
 @user_errors
 def parse_command(

@@ -99,3 +99,25 @@ def test_missing_file_and_bad_yaml(tmp_path):
 def test_unknown_domain(tmp_path):
     with pytest.raises(ScenarioError, match="unknown domain 'boats'; choose from"):
         assemble.scenario(_broken(tmp_path, lambda r: r.update(domain="boats")))
+
+
+def test_scenarios_command_lists_the_builtins():
+    import json
+
+    from typer.testing import CliRunner
+
+    from qlap_cli.cli import app
+
+    result = CliRunner().invoke(app, ["scenarios", "--json"])
+    assert result.exit_code == 0, result.output
+    listed = {row["name"]: row for row in json.loads(result.stdout)}
+    assert sorted(listed) == [
+        "driving/c",
+        "driving/cp",
+        "driving/cpc3",
+        "driving/cpc4",
+        "robosuite/two_block",
+    ]
+    assert listed["driving/cpc3"]["domain"] == "driving"
+    assert "car_distance" in listed["driving/cpc3"]["features"]
+    assert listed["robosuite/two_block"]["utterances"][0] == "Avoid the obstacle."

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 
-from qlap_cli.episode import run_episode
+from qlap_cli import assemble, runner
 from qlap_cli.metrics import nmse
 from qlap_cli.scenario import load_scenario
 from qlap_driving.domain import DrivingDomain
@@ -37,20 +37,13 @@ def main() -> None:
         if args.optimizer:
             planner = replace(domain.config.planner, optimizer=args.optimizer)
             domain = DrivingDomain(replace(domain.config, planner=planner), scn.feature_names)
+        phri = assemble.updater("phri")
         times = []
         for _ in range(args.repeat):
             start = time.perf_counter()
-            ep = run_episode(
-                domain,
-                seed=SEED,
-                initial_weights=scn.initial_weights,
-                expert_weights=scn.demonstrator,
-                steps=scn.episode.steps,
-                windows=scn.episode.windows,
-                update=lambda i, theta, dphi: theta + 0.5 * dphi,
-            )
+            result = runner.run(scn, domain, phri, None, seed=SEED)
             times.append(time.perf_counter() - start)
-        error = nmse(ep.final_weights, scn.ground_truth)
+        error = nmse(result.final_weights, scn.ground_truth)
         print(f"{scn.name:<9} {min(times):7.3f} {np.mean(times):7.3f} {error:7.4f}")
 
 

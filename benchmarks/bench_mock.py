@@ -12,29 +12,20 @@ from __future__ import annotations
 
 import time
 from dataclasses import replace
+from pathlib import Path
 
 import numpy as np
 
 from qlap_cli.interpretation import InterpretationRequest
-from qlap_cli.scenario import FeatureSpec
+from qlap_cli.scenario import load_scenario
 from qlap_mock import interpreter
 from qlap_mock.backend import MockBackend
 
-FEATURES = (
-    FeatureSpec("speed_desirability", "speed", ("speed", "fast", "slow", "slow down", "hurry")),
-    FeatureSpec("lane_alignment", "lane", ("lane", "centered", "center", "middle")),
-    FeatureSpec("off_road", "road", ("road", "off-road", "edge", "shoulder", "curb")),
-    FeatureSpec("cone_distance", "cones", ("cone", "traffic cone", "construction zone"), True),
-    FeatureSpec("car_distance", "cars", ("car", "cars", "vehicle", "traffic"), True),
-    FeatureSpec("puddle_distance", "puddles", ("puddle", "water", "wet"), True),
-)
+# The shipped CPC-3 scenario: its six features' metadata and the paper's six utterances.
+SCENARIO = load_scenario(Path(__file__).resolve().parents[1] / "scenarios/driving/cpc3.yaml")
+FEATURES = SCENARIO.features
 UTTERANCES = (
-    "Be careful.",
-    "Watch out for that thing.",
-    "Stay away from that thing.",
-    "Avoid the obstacle.",
-    "Stay away from construction zones.",
-    "Steer clear of the cone.",
+    *SCENARIO.utterances,
     "Avoid the cone but I don't mind the puddles, and slow down a bit near the traffic.",
 )
 DPHI = np.array([-0.0135, -2.1488, -0.0230, 2.5771, 0.0, -0.5211])

@@ -98,5 +98,7 @@ def backend(scn: Scenario | None, name: str | None = None, **settings: Any) -> L
     try:
         factory = plugins.backends().get(chosen).load()
     except PluginError as err:
+        if name is None and scn is not None:
+            raise scn.error("llm.backend", str(err)) from None
         raise QlapError(f"--backend: {err}") from None
     return factory(**merged)

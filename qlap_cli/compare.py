@@ -225,8 +225,9 @@ def read_results(path: Path) -> list[dict[str, Any]]:
 
 
 def _number(text: str | None) -> Any:
-    if text is None or text == "":
-        return "" if text == "" else None
+    """A CSV cell back as int or float where it is one; blanks and text stay as they are."""
+    if not text:
+        return text
     try:
         value = float(text)
     except ValueError:

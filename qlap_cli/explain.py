@@ -68,16 +68,7 @@ def explain(
         "w_phi": dict(zip(names, map(float, w_phi), strict=True)),
         "w_mu": dict(zip(names, map(float, w_mu), strict=True)),
         "delta": delta,
-        "params": {
-            "alpha": p.alpha,
-            "k": p.k,
-            "eps_prior": p.eps_prior,
-            "eps_var": p.eps_var,
-            "p": p.p,
-            "cap": p.cap,
-            "reference_eps": p.reference_eps,
-            "lr": dict(p.lr),
-        },
+        "params": p.as_dict(),
         "backend": dict(interpreter.backend.describe()),
         "trace": jsonable(with_context.trace),
     }

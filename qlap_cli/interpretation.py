@@ -105,17 +105,3 @@ def validate_vector(
             raise InterpretationError(f"'{key}' for {name} is {item}, outside [{low}, {high}]")
         out[i] = float(item)
     return out
-
-
-def validate_interpretation(interp: Interpretation, names: Sequence[str]) -> Interpretation:
-    """Check an interpretation built by a backend (mock or real) before it is used."""
-    return Interpretation(
-        gate=validate_vector(list(np.asarray(interp.gate).tolist()), names, "gate", low=0, high=1),
-        confidence=validate_vector(
-            list(np.asarray(interp.confidence).tolist()), names, "confidence", low=0, high=1
-        ),
-        mu=validate_vector(
-            list(np.asarray(interp.mu).tolist()), names, "mu", low=-MU_LIMIT, high=MU_LIMIT
-        ),
-        trace=interp.trace,
-    )

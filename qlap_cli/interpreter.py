@@ -3,6 +3,7 @@ everything it returns."""
 
 from __future__ import annotations
 
+import dataclasses
 from collections.abc import Sequence
 
 import numpy as np
@@ -59,9 +60,7 @@ class Interpreter:
         if stages == ATTENTION:
             zeros = np.zeros(len(self.names))
             return Interpretation(gate=gate, confidence=zeros, mu=zeros.copy(), trace=trace)
-        preference = self.backend.prefer(
-            InterpretationRequest(**{**request.__dict__, "gate": gate})
-        )
+        preference = self.backend.prefer(dataclasses.replace(request, gate=gate))
         values = preference.values
         confidence = validate_vector(
             _plain(values.get("confidence")), self.names, "confidence", low=0, high=1

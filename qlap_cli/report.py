@@ -19,23 +19,18 @@ def print_summary(data: dict[str, Any], console) -> None:
     from rich.table import Table
 
     methods = data["methods"]
-    table = Table(title="NMSE by scenario (mean ± SEM across utterances)")
-    table.add_column("scenario")
-    for m in methods:
-        table.add_column(m, justify="right")
-    cells = {(c["scenario"], c["method"]): c for c in data["by_scenario"]}
-    for scenario in data["scenarios"]:
-        table.add_row(scenario, *(_cell(cells.get((scenario, m))) for m in methods))
-    console.print(table)
-
-    table = Table(title="NMSE by utterance (mean ± SEM over scenarios and seeds)")
-    table.add_column("utterance")
-    for m in methods:
-        table.add_column(m, justify="right")
-    cells = {(c["utterance"], c["method"]): c for c in data["by_utterance"]}
-    for utterance in data["utterances"]:
-        table.add_row(utterance, *(_cell(cells.get((utterance, m))) for m in methods))
-    console.print(table)
+    for group, title in (
+        ("scenario", "NMSE by scenario (mean ± SEM across utterances)"),
+        ("utterance", "NMSE by utterance (mean ± SEM over scenarios and seeds)"),
+    ):
+        table = Table(title=title)
+        table.add_column(group)
+        for m in methods:
+            table.add_column(m, justify="right")
+        cells = {(c[group], c["method"]): c for c in data[f"by_{group}"]}
+        for name in data[f"{group}s"]:
+            table.add_row(name, *(_cell(cells.get((name, m))) for m in methods))
+        console.print(table)
 
     curves = {c["method"]: c["curve"] for c in data["convergence"]}
     steps = max((len(c) for c in curves.values()), default=0)

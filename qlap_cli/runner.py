@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -38,7 +38,6 @@ class RunResult:
     fallbacks: list[dict[str, Any]]
     wall_s: float
     regret: float | None = None
-    extra: dict[str, Any] = field(default_factory=dict)
 
     @property
     def final_weights(self) -> np.ndarray:
@@ -76,7 +75,6 @@ class RunResult:
         }
         if self.regret is not None:
             out["regret"] = self.regret
-        out.update(self.extra)
         return out
 
     def trace_rows(self) -> list[dict[str, Any]]:

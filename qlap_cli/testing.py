@@ -18,9 +18,6 @@ class ScriptedChat(ChatBackend):
         self.replies = deque(replies)
         self.history: list[dict] = []
 
-    def enqueue(self, *replies: str) -> None:
-        self.replies.extend(replies)
-
     def complete(self, messages: list[dict[str, str]], *, temperature: float) -> str:
         self.history.append({"messages": messages, "temperature": temperature})
         if not self.replies:

@@ -96,6 +96,13 @@ def test_missing_file_and_bad_yaml(tmp_path):
         load_scenario(bad)
 
 
+def test_unknown_backend_in_the_scenario_names_the_field(tmp_path):
+    scn = assemble.scenario(_broken(tmp_path, lambda r: r.update(llm={"backend": "oracle9"})))
+    with pytest.raises(ScenarioError) as info:
+        assemble.backend(scn)
+    assert str(info.value).startswith(f"{tmp_path / 'broken.yaml'}: llm.backend: unknown language")
+
+
 def test_unknown_domain(tmp_path):
     with pytest.raises(ScenarioError, match="unknown domain 'boats'; choose from"):
         assemble.scenario(_broken(tmp_path, lambda r: r.update(domain="boats")))

@@ -103,7 +103,7 @@ class LiteLLMBackend(ChatBackend):
     """What the ``openai`` and ``local`` backends share: transport, retries, cache, scrubbing."""
 
     name: ClassVar[str]
-    #: Calls go over the network: ``qlap compare`` runs such episodes in threads.
+    #: Calls go over the network: ``qlap compare`` overlaps such episodes' waits.
     network: ClassVar[bool] = True
     default_timeout: ClassVar[float] = 60.0
     default_retries: ClassVar[int] = 3
@@ -346,13 +346,11 @@ class OpenAIBackend(LiteLLMBackend):
         *,
         model: str | None = None,
         api_base: str | None = None,
-        cache_dir: str | Path | None = None,
-        use_cache: bool = True,
         offline: bool = False,
-        timeout: float | None = None,
-        max_retries: int | None = None,
-        backoff: float = 1.0,
+        **transport: Any,
     ) -> None:
+        """``transport``: ``cache_dir``, ``use_cache``, ``timeout``, ``max_retries``, ``backoff``
+        (see :class:`LiteLLMBackend`)."""
         model = model or self.default_model
         api_base = _check_api_base(api_base)
         self.provider = _provider(model)
@@ -366,12 +364,8 @@ class OpenAIBackend(LiteLLMBackend):
             model=model,
             api_base=api_base,
             api_key=api_key,
-            cache_dir=cache_dir,
-            use_cache=use_cache,
             offline=offline,
-            timeout=timeout,
-            max_retries=max_retries,
-            backoff=backoff,
+            **transport,
         )
 
     def transcribe(self, path: str | Path) -> str:
@@ -429,13 +423,11 @@ class LocalBackend(LiteLLMBackend):
         *,
         model: str | None = None,
         api_base: str | None = None,
-        cache_dir: str | Path | None = None,
-        use_cache: bool = True,
         offline: bool = False,
-        timeout: float | None = None,
-        max_retries: int | None = None,
-        backoff: float = 1.0,
+        **transport: Any,
     ) -> None:
+        """``transport``: ``cache_dir``, ``use_cache``, ``timeout``, ``max_retries``, ``backoff``
+        (see :class:`LiteLLMBackend`)."""
         model = model or os.environ.get("QLAP_LOCAL_MODEL")
         if not model:
             raise QlapError(
@@ -452,12 +444,8 @@ class LocalBackend(LiteLLMBackend):
             model=model if model.startswith("openai/") else f"openai/{model}",
             api_base=api_base,
             api_key=os.environ.get("QLAP_LOCAL_API_KEY") or "no-key-needed",
-            cache_dir=cache_dir,
-            use_cache=use_cache,
             offline=offline,
-            timeout=timeout,
-            max_retries=max_retries,
-            backoff=backoff,
+            **transport,
         )
 
     def _key_fix(self) -> str:

@@ -13,9 +13,9 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from qlap_cli import compare
 from qlap_cli.cli import app
 from qlap_cli.errors import QlapError
+from qlap_cli.sweep import plan as compare
 
 pytestmark = pytest.mark.driving
 ROOT = Path(__file__).resolve().parents[1]

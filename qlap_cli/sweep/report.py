@@ -5,8 +5,10 @@ from __future__ import annotations
 from pathlib import Path
 from typing import Any
 
-from qlap_cli import compare, figures, outputs, summary
+from qlap_cli import outputs
 from qlap_cli.errors import QlapError
+from qlap_cli.sweep import figures, summary
+from qlap_cli.sweep.results import RESULTS, read_results
 
 
 def _cell(entry: dict[str, Any] | None) -> str:
@@ -58,10 +60,10 @@ def write_all(rows: list[dict[str, Any]], out_dir: Path, console) -> dict[str, A
 
 
 def rows_from(out_dir: Path) -> list[dict[str, Any]]:
-    path = out_dir / compare.RESULTS
+    path = out_dir / RESULTS
     if not path.is_file():
-        raise QlapError(f"{out_dir}: has no {compare.RESULTS}; pass the --out directory of a sweep")
-    rows = compare.read_results(path)
+        raise QlapError(f"{out_dir}: has no {RESULTS}; pass the --out directory of a sweep")
+    rows = read_results(path)
     if not rows:
         raise QlapError(f"{path}: has no result rows yet")
     return rows

@@ -1,0 +1,45 @@
+"""The ``qlap`` command line. Commands stay thin: they parse flags, call the library, print.
+
+One module per command group; the commands are added to :data:`app` here, in the order
+``qlap --help`` lists them.
+"""
+
+from __future__ import annotations
+
+import sys
+
+import pluggy
+import typer
+
+from qlap_cli import plugins
+from qlap_cli.cli import compare, listing, parse, run
+from qlap_cli.cli.common import app
+from qlap_cli.errors import QlapError
+from qlap_cli.keys import keys_app
+
+for _name, _command in (
+    ("plugins", listing.plugins_command),
+    ("scenarios", listing.scenarios_command),
+    ("parse", parse.parse_command),
+    ("run", run.run_command),
+    ("compare", compare.compare_command),
+    ("report", compare.report_command),
+):
+    app.command(_name)(_command)
+app.add_typer(keys_app, name="keys")
+
+__all__ = ["app", "main"]
+
+
+def main() -> None:
+    """Console-script entry point."""
+    app(prog_name="qlap")
+
+
+# Third-party plugins may add commands; loading them here keeps `qlap --help` complete.
+try:
+    plugins.load_plugins()
+    plugins.pm.hook.register_commands(app=app)
+except (QlapError, pluggy.PluginValidationError) as _err:
+    typer.echo(f"error: {_err}", err=True)
+    sys.exit(1)

@@ -1,0 +1,164 @@
+"""``qlap compare`` and ``qlap report``: the experiment grid, resumable, and its tables."""
+
+from __future__ import annotations
+
+from typing import Annotated
+
+import typer
+
+from qlap_cli import assemble
+from qlap_cli.cli.common import (
+    ApiBaseOpt,
+    BackendOpt,
+    CacheOpt,
+    ModelOpt,
+    NoCacheOpt,
+    OfflineOpt,
+    backend_settings,
+    echo_json,
+    make_console,
+    user_errors,
+)
+from qlap_cli.errors import QlapError
+from qlap_cli.progress import SweepProgress
+
+
+@user_errors
+def compare_command(
+    scenarios: Annotated[
+        list[str], typer.Argument(help="Scenario YAML files (paths or built-in names).")
+    ],
+    methods: Annotated[
+        str, typer.Option("--methods", help="Comma-separated learning rules, e.g. phri,quicklap.")
+    ],
+    utterances: Annotated[
+        str,
+        typer.Option(
+            "--utterances",
+            help="'paper' (each scenario's list) or a .txt/.yaml file of utterances.",
+        ),
+    ] = "paper",
+    seeds: Annotated[
+        int | None,
+        typer.Option("--seeds", min=1, help="Use the first N seeds of the authors' sweep."),
+    ] = None,
+    seed_list: Annotated[
+        str | None, typer.Option("--seed-list", help="Explicit comma-separated seeds.")
+    ] = None,
+    backend: BackendOpt = None,
+    model: ModelOpt = None,
+    api_base: ApiBaseOpt = None,
+    cache: CacheOpt = None,
+    no_cache: NoCacheOpt = False,
+    offline: OfflineOpt = False,
+    workers: Annotated[
+        int | None, typer.Option("--workers", min=1, help="Worker processes (default: cores).")
+    ] = None,
+    max_concurrency: Annotated[
+        int,
+        typer.Option(
+            "--max-concurrency",
+            min=1,
+            help="Episodes in flight at once (one process each) with a network backend.",
+        ),
+    ] = 8,
+    out: Annotated[
+        str, typer.Option("--out", help="Directory for results.csv, summary.json and figures.")
+    ] = "qlap-results",
+    regret: Annotated[bool, typer.Option("--regret", help="Also compute regret.")] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
+) -> None:
+    """Run every (scenario, method, utterance, seed) episode; resume where a run stopped."""
+    from concurrent.futures import ProcessPoolExecutor
+
+    from qlap_cli import outputs
+    from qlap_cli.sweep import execute, plan, report
+    from qlap_cli.sweep.results import RESULTS
+
+    if seeds is not None and seed_list is not None:
+        raise QlapError("give either --seeds N or --seed-list a,b,c, not both")
+    seed_values = _seed_list(seed_list) if seed_list is not None else plan.paper_seeds(seeds or 1)
+    scns = [assemble.scenario(s) for s in scenarios]
+    names = [s.name for s in scns]
+    if len(set(names)) != len(names):
+        raise QlapError("two scenarios share a name; give each scenario file a distinct name")
+    upds = assemble.method_list(methods)
+    words = plan.read_utterances(utterances)
+    settings = backend_settings(model, api_base, cache, no_cache, offline)
+    network = False
+    if any(u.uses_language for u in upds):
+        probe = assemble.backend(scns[0], backend, **settings)
+        network = bool(getattr(probe, "network", False))
+    out_dir = outputs.output_dir(out)
+    jobs = plan.plan(scns, upds, words, seed_values, backend=backend, model=model)
+    sweep_settings = plan.SweepSettings(backend=backend, backend_settings=settings, regret=regret)
+    console = make_console(stderr=as_json)
+    if network:
+        # Episodes waiting on a model: one process each, so their simulation CPU spreads over
+        # the cores too; forked children inherit the client library the probe imported.
+        executor = ProcessPoolExecutor(max_workers=max_concurrency, mp_context=_fork_context())
+    else:
+        executor = ProcessPoolExecutor(max_workers=workers or execute.default_workers())
+    try:
+        with SweepProgress(len(jobs)) as progress:
+            outcome = execute.sweep(
+                jobs,
+                sweep_settings,
+                out_dir,
+                executor=executor,
+                on_start=progress.skip,
+                on_done=progress.advance,
+            )
+    except KeyboardInterrupt:
+        executor.shutdown(wait=False, cancel_futures=True)
+        typer.echo(
+            f"interrupted: finished episodes are saved in {out_dir / RESULTS}; "
+            "rerun the same command to resume",
+            err=True,
+        )
+        raise typer.Exit(130) from None
+    executor.shutdown()
+    console.print(
+        f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
+        f"{outcome.skipped} already done, {outcome.failed} rows failed"
+        f" → {out_dir / RESULTS}"
+    )
+    data = report.write_all(outcome.rows, out_dir, console)
+    if as_json:
+        echo_json(data)
+    if data["failed"]:
+        raise typer.Exit(1)
+
+
+@user_errors
+def report_command(
+    directory: Annotated[str, typer.Argument(help="The --out directory of a sweep.")],
+    as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
+) -> None:
+    """Re-print a sweep's tables and redraw its figures from results.csv (finished or not)."""
+    from pathlib import Path
+
+    from qlap_cli.sweep import report
+
+    out_dir = Path(directory)
+    data = report.write_all(report.rows_from(out_dir), out_dir, make_console(stderr=as_json))
+    if as_json:
+        echo_json(data)
+
+
+def _fork_context():
+    """Fork where the platform has it (no re-import per worker), else the default."""
+    import multiprocessing
+
+    methods = multiprocessing.get_all_start_methods()
+    return multiprocessing.get_context("fork" if "fork" in methods else None)
+
+
+def _seed_list(text: str) -> list[int]:
+    try:
+        values = [int(s) for s in text.split(",") if s.strip()]
+    except ValueError:
+        raise QlapError(f"--seed-list {text!r}: give whole numbers separated by commas") from None
+    if not values or any(v < 0 for v in values):
+        raise QlapError(f"--seed-list {text!r}: give one or more non-negative whole numbers")
+    return list(dict.fromkeys(values))

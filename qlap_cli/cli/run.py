@@ -1,0 +1,137 @@
+"""``qlap run``: one closed-loop episode with one learning rule."""
+
+from __future__ import annotations
+
+from typing import Annotated, Any
+
+import typer
+
+from qlap_cli import assemble
+from qlap_cli.cli.common import (
+    ApiBaseOpt,
+    BackendOpt,
+    CacheOpt,
+    ModelOpt,
+    NoCacheOpt,
+    OfflineOpt,
+    backend_settings,
+    echo_json,
+    make_console,
+    user_errors,
+)
+from qlap_cli.errors import QlapError
+from qlap_cli.progress import EpisodeProgress
+
+
+@user_errors
+def run_command(
+    scenario: Annotated[str, typer.Argument(help="Scenario YAML (a path, or a built-in name).")],
+    method: Annotated[
+        str, typer.Option("--method", "-m", help="Learning rule (see `qlap plugins`).")
+    ] = "quicklap",
+    backend: BackendOpt = None,
+    model: ModelOpt = None,
+    api_base: ApiBaseOpt = None,
+    cache: CacheOpt = None,
+    no_cache: NoCacheOpt = False,
+    offline: OfflineOpt = False,
+    utterance: Annotated[
+        str | None,
+        typer.Option("--utterance", "-u", help="What the human says (default: scenario's)."),
+    ] = None,
+    seed: Annotated[
+        int | None, typer.Option("--seed", min=0, help="World seed (default: scenario's).")
+    ] = None,
+    out: Annotated[
+        str | None, typer.Option("--out", help="Directory for result.json and trace.csv.")
+    ] = None,
+    render: Annotated[
+        str | None, typer.Option("--render", help="Draw the episode to a .png (or .gif).")
+    ] = None,
+    regret: Annotated[
+        bool, typer.Option("--regret", help="Also run the oracle episode and report regret.")
+    ] = False,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
+) -> None:
+    """Run one closed-loop episode: the robot drives, the simulated human corrects and speaks,
+    the chosen rule learns."""
+    from qlap_cli import outputs, runner
+
+    scn = assemble.scenario(scenario)
+    upd = assemble.updater_option(method, "--method")
+    lm = (
+        assemble.backend(
+            scn, backend, **backend_settings(model, api_base, cache, no_cache, offline)
+        )
+        if upd.uses_language
+        else None
+    )
+    out_dir = outputs.output_dir(out) if out else None
+    render_path = _render_path(render) if render else None
+    dom = assemble.domain(scn)
+    with EpisodeProgress(
+        scn.episode.steps * (2 if regret else 1), f"{scn.name} {upd.name}"
+    ) as advance:
+        result = runner.run(scn, dom, upd, lm, utterance=utterance, seed=seed, progress=advance)
+        if regret:
+            oracle = runner.run(
+                scn, dom, assemble.updater("oracle"), None, seed=result.seed, progress=advance
+            )
+            runner.with_regret(result, oracle)
+    data = result.as_dict()
+    if out_dir is not None:
+        outputs.write_json(out_dir / "result.json", data)
+        outputs.atomic_write_text(out_dir / "trace.csv", outputs.csv_text(result.trace_rows()))
+    if render_path is not None:
+        assemble.render(dom, result, render_path)
+    if as_json:
+        echo_json(data)
+    else:
+        _print_run(data, out_dir, render_path)
+
+
+def _render_path(render: str):
+    from pathlib import Path
+
+    path = Path(render)
+    if path.suffix.lower() not in (".png", ".gif"):
+        raise QlapError(f"--render {render}: the picture must end in .png or .gif")
+    if path.parent and not path.parent.exists():
+        raise QlapError(f"--render {render}: the folder {path.parent} does not exist")
+    return path
+
+
+def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
+    from rich.table import Table
+
+    console = make_console()
+    names = data["features"]
+    table = Table(title=f"{data['scenario']} · {data['method']} · seed {data['seed']}")
+    table.add_column("feature")
+    table.add_column("initial", justify="right")
+    for i in range(len(data["weights_per_update"])):
+        table.add_column(f"after {i + 1}", justify="right")
+    table.add_column("truth", justify="right")
+    for j, name in enumerate(names):
+        table.add_row(
+            name,
+            f"{data['weights_initial'][name]:.3f}",
+            *(f"{w[j]:.3f}" for w in data["weights_per_update"]),
+            f"{data['ground_truth'][name]:.3f}",
+        )
+    table.add_row("NMSE", "", *(f"{x:.4f}" for x in data["nmse_per_update"]), "", style="bold")
+    console.print(table)
+    line = f"NMSE {data['nmse']:.4f} (mean per feature {data['nmse_mean']:.4f})"
+    if "regret" in data:
+        line += f" · regret {data['regret']:.2f}"
+    console.print(line + f" · {data['wall_s']:.2f} s")
+    if data["utterance"]:
+        console.print(f"utterance: “{data['utterance']}” via {data['backend']['backend']}")
+    for fb in data["fallbacks"]:
+        console.print(
+            f"[yellow]update {fb['update']}: physical-only fallback — {fb['reason']}[/yellow]"
+        )
+    if out_dir is not None:
+        console.print(f"wrote {out_dir / 'result.json'} and {out_dir / 'trace.csv'}")
+    if render_path is not None:
+        console.print(f"wrote {render_path}")

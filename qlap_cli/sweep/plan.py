@@ -1,0 +1,110 @@
+"""The grid of a sweep: every (scenario, method, utterance, seed) as one :class:`Job`.
+
+Rules that use no language run once per (scenario, seed) and are reported under every
+utterance. Each job carries a fingerprint of what its numbers depend on, so a resumed sweep
+re-runs what changed.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from collections.abc import Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import yaml
+
+from qlap_cli.errors import QlapError
+
+# The authors' seed derivation (numpy legacy generator seeded 859), so --seeds 5 gives their five.
+PAPER_SEED_BASE = 859
+
+
+def paper_seeds(n: int) -> list[int]:
+    """The first ``n`` seeds of the authors' sweep (n = 5 gives 674346514, 471280259, ...)."""
+    return [int(s) for s in np.random.RandomState(PAPER_SEED_BASE).randint(0, 10**9, n)]
+
+
+def read_utterances(spec: str) -> list[str] | None:
+    """``paper`` (``None``: each scenario's own list) or a file of utterances (text or YAML)."""
+    if spec == "paper":
+        return None
+    path = Path(spec)
+    if not path.is_file():
+        raise QlapError(f"--utterances {spec}: no such file; pass 'paper' or a .txt/.yaml file")
+    text = path.read_text(encoding="utf-8")
+    if path.suffix.lower() in (".yaml", ".yml"):
+        try:
+            data = yaml.safe_load(text)
+        except yaml.YAMLError:
+            raise QlapError(f"--utterances {spec}: not valid YAML") from None
+        if not isinstance(data, list) or not all(isinstance(u, str) and u.strip() for u in data):
+            raise QlapError(f"--utterances {spec}: must be a YAML list of non-empty strings")
+        items = [u.strip() for u in data]
+    else:
+        items = [line.strip() for line in text.splitlines() if line.strip()]
+    if not items:
+        raise QlapError(f"--utterances {spec}: the file lists no utterances")
+    return list(dict.fromkeys(items))
+
+
+@dataclass(frozen=True)
+class Job:
+    """One episode to run; ``utterance`` is ``None`` for rules that use no language."""
+
+    scenario: str
+    scenario_path: str
+    method: str
+    utterance: str | None
+    seed: int
+    reported_under: tuple[str, ...]
+    fingerprint: str = ""
+
+
+@dataclass(frozen=True)
+class SweepSettings:
+    backend: str | None
+    backend_settings: dict[str, Any]
+    regret: bool
+
+
+def plan(
+    scenarios: Sequence[Any],
+    methods: Sequence[Any],
+    utterances: list[str] | None,
+    seeds: Sequence[int],
+    *,
+    backend: str | None = None,
+    model: str | None = None,
+) -> list[Job]:
+    """All episodes of a sweep, language-free rules once per (scenario, seed).
+
+    Each job carries a fingerprint of what its numbers depend on (the scenario file's bytes,
+    and for language rules the backend and model), so a rerun after an edit re-runs the
+    episodes it changed instead of keeping stale rows.
+    """
+    jobs = []
+    for scn in scenarios:
+        words = utterances if utterances is not None else list(scn.utterances)
+        content = Path(scn.path).read_bytes() if scn.path else b""
+        lm = f"{backend or scn.llm.backend}:{model or scn.llm.model or ''}"
+        for upd in methods:
+            mark = _fingerprint(content, upd.name, lm if upd.uses_language else "")
+            for seed in seeds:
+                if upd.uses_language:
+                    jobs += [
+                        Job(scn.name, str(scn.path), upd.name, u, seed, (u,), mark) for u in words
+                    ]
+                else:
+                    jobs.append(
+                        Job(scn.name, str(scn.path), upd.name, None, seed, tuple(words), mark)
+                    )
+    return jobs
+
+
+def _fingerprint(content: bytes, method: str, backend: str) -> str:
+    digest = hashlib.sha256(content)
+    digest.update(f"\0{method}\0{backend}".encode())
+    return digest.hexdigest()[:12]

@@ -16,7 +16,7 @@ import numpy as np
 
 from qlap_cli import metrics
 from qlap_cli.backends import LanguageBackend
-from qlap_cli.episode import Episode, run_episode
+from qlap_cli.episode import Correction, Episode, Person, SimulatedExpert, run_episode
 from qlap_cli.errors import BackendError, InterpretationError
 from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import Scenario
@@ -65,6 +65,9 @@ class RunResult:
             "ground_truth": scn.weights_dict(truth),
             "weights_per_update": [list(map(float, w)) for w in self.episode.weights_per_update],
             "dphi_per_update": [list(map(float, d)) for d in self.episode.dphi],
+            "corrections": [
+                {"steps": [c.start, c.end], "words": c.words} for c in self.episode.corrections
+            ],
             "final_weights": scn.weights_dict(self.final_weights),
             "nmse": metrics.nmse(self.final_weights, truth),
             "nmse_mean": metrics.nmse_mean(self.final_weights, truth),
@@ -99,16 +102,22 @@ def run(
     *,
     utterance: str | None = None,
     seed: int | None = None,
+    person: Person | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> RunResult:
     """Run one episode of ``scn`` on ``domain`` learning with ``updater``.
 
-    ``backend`` may be ``None`` only for rules that use no language.
+    ``backend`` may be ``None`` only for rules that use no language. ``person`` corrects the
+    robot; by default the scenario's simulated expert, in its windows, saying ``utterance``.
     """
     if updater.uses_language and backend is None:
         raise ValueError(f"updater '{updater.name}' needs a language backend")
     seed = scn.seed if seed is None else seed
     words = (utterance or scn.utterance) if updater.uses_language else None
+    if person is None:
+        person = SimulatedExpert(
+            domain, scn.demonstrator, scn.episode.windows, scn.episode.steps, words
+        )
     interpreter = (
         Interpreter(backend, scn.features, scn.environment) if updater.uses_language else None
     )
@@ -116,14 +125,18 @@ def run(
     fallbacks: list[dict[str, Any]] = []
     names = scn.feature_names
 
-    def update(index: int, theta: np.ndarray, dphi: np.ndarray) -> np.ndarray:
+    def update(correction: Correction, theta: np.ndarray) -> np.ndarray:
+        index, dphi = correction.index, correction.dphi
         interp = None
         reason = None
         failed_trace: dict[str, Any] = {}
         if interpreter is not None:
             try:
                 interp = interpreter.interpret(
-                    words, dphi if updater.context else None, theta, stages=updater.language
+                    correction.words,
+                    dphi if updater.context else None,
+                    theta,
+                    stages=updater.language,
                 )
             except (InterpretationError, BackendError) as err:
                 reason = str(err)
@@ -158,9 +171,8 @@ def run(
         domain,
         seed=seed,
         initial_weights=scn.initial_weights,
-        expert_weights=scn.demonstrator,
         steps=scn.episode.steps,
-        windows=scn.episode.windows,
+        person=person,
         update=update,
         progress=progress,
     )

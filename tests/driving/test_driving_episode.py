@@ -5,7 +5,7 @@ from dataclasses import dataclass, replace
 import numpy as np
 import pytest
 
-from qlap_cli.episode import run_episode
+from qlap_cli.episode import SimulatedExpert, run_episode
 
 pytestmark = pytest.mark.driving
 
@@ -50,15 +50,14 @@ class ToyDomain:
         return {"x": world.x, "cars": world.cars}
 
 
-def run(domain, **kw):
+def run(domain, *, steps=8, windows=((3, 5),), **kw):
     seen = []
     args = dict(
         seed=0,
         initial_weights=np.array([1.0, 0.0]),
-        expert_weights=np.array([2.0, 0.0]),
-        steps=8,
-        windows=[(3, 5)],
-        update=lambda i, theta, dphi: theta + dphi,
+        steps=steps,
+        person=SimulatedExpert(domain, np.array([2.0, 0.0]), windows, steps, "Go faster."),
+        update=lambda c, theta: theta + c.dphi,
         progress=seen.append,
     )
     args.update(kw)
@@ -89,16 +88,17 @@ def test_loop_by_hand():
     assert roles.count("expert") == 3 and len(roles) == 8 + 3
 
 
-def test_update_receives_the_window_index_and_a_copy():
+def test_update_receives_the_correction_and_a_copy():
     calls = []
 
-    def update(i, theta, dphi):
-        calls.append(i)
+    def update(correction, theta):
+        calls.append((correction.index, correction.start, correction.end, correction.words))
         theta[0] = 100.0  # must not leak into the recorded weights before the update
         return theta
 
     ep, _ = run(ToyDomain(), steps=12, windows=[(2, 3), (6, 8)], update=update)
-    assert calls == [0, 1]
+    assert calls == [(0, 2, 3, "Go faster."), (1, 6, 8, "Go faster.")]
+    assert [(c.start, c.end) for c in ep.corrections] == [(2, 3), (6, 8)]
     assert ep.update_steps == [4, 9]
     assert ep.weights[2, 0] == 1.0 and ep.weights[3, 0] == 100.0
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from paper_scenarios import ORACLE, SEED, nmse_sum, scenario
 
-from qlap_cli.episode import run_episode
+from qlap_cli.episode import SimulatedExpert, run_episode
 from qlap_driving.domain import DrivingDomain
 
 pytestmark = pytest.mark.driving
@@ -66,19 +66,21 @@ REFERENCE = {
 
 def episode(name, update, *, seed=SEED, steps=None, windows=None):
     scn = scenario(name)
+    domain = DrivingDomain.from_scenario(scn)
+    steps = steps or scn.episode.steps
+    expert = SimulatedExpert(domain, scn.demonstrator, windows or scn.episode.windows, steps)
     return run_episode(
-        DrivingDomain.from_scenario(scn),
+        domain,
         seed=seed,
         initial_weights=scn.initial_weights,
-        expert_weights=scn.demonstrator,
-        steps=steps or scn.episode.steps,
-        windows=windows or scn.episode.windows,
+        steps=steps,
+        person=expert,
         update=update,
     )
 
 
-def phri(index, theta, dphi):
-    return theta + 0.5 * dphi
+def phri(correction, theta):
+    return theta + 0.5 * correction.dphi
 
 
 @pytest.fixture(scope="module")
@@ -140,7 +142,7 @@ def quicklap_stub(d, cone):
     gate[cone], mu[cone], conf[cone] = 1.0, 5.0, 0.8
     beta = 1.44 * ((1 - conf) / (conf + 1e-4)) ** 2
     w_phi, w_mu = beta / (1 + beta), 1 / (1 + beta)
-    return lambda index, theta, dphi: theta + gate * (w_phi * dphi + w_mu * mu)
+    return lambda c, theta: theta + gate * (w_phi * c.dphi + w_mu * mu)
 
 
 @pytest.mark.parametrize(

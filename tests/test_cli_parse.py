@@ -152,7 +152,7 @@ def test_parse_with_mock_imports_no_simulator_or_llm_client():
         "r = CliRunner().invoke(app, ['parse', 'Be careful.', '--scenario', 'driving/c', "
         "'--dphi', 'cone_distance=1', '--json']); assert r.exit_code == 0, r.output;"
         "print(sorted(m for m in ('highway_env', 'robosuite', 'litellm', 'gymnasium', "
-        "'qlap_driving.domain') if m in sys.modules))"
+        "'numba', 'qlap_driving.domain') if m in sys.modules))"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"

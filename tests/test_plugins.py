@@ -66,7 +66,7 @@ def test_listing_plugins_imports_no_simulator_or_client():
     code = (
         "import sys; from typer.testing import CliRunner; from qlap_cli.cli import app;"
         "assert CliRunner().invoke(app, ['plugins', '--json']).exit_code == 0;"
-        "print([m for m in ('highway_env', 'robosuite', 'litellm', 'qlap_driving.domain')"
+        "print([m for m in ('highway_env', 'robosuite', 'litellm', 'numba', 'qlap_driving.domain')"
         " if m in sys.modules])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping
 from dataclasses import dataclass, replace
 from pathlib import Path
@@ -11,7 +10,7 @@ from typing import Any
 import numpy as np
 
 from qlap_cli.scenario import Scenario
-from qlap_driving import dynamics
+from qlap_driving import dynamics, kernel
 from qlap_driving.dynamics import CarState
 from qlap_driving.features import FeatureModel
 from qlap_driving.planner import Planner
@@ -108,14 +107,8 @@ class DrivingDomain:
         return dynamics.step(ego, float(acc), float(rate), self.config.dt, self.config.friction)
 
     def features(self, world: DrivingWorld) -> np.ndarray:
-        model = world.layout.model
-        e = world.ego
-        scene = model.scene(
-            e.y, world.cars, np.zeros(1), 0.0, with_cars=self.config.fidelity.learner_sees_cars
-        )
-        return model.values(
-            np.array([e.x]), np.array([e.y]), np.array([e.v]), np.array([e.heading]), scene
-        )[0]
+        with_cars = self.config.fidelity.learner_sees_cars
+        return world.layout.model.values(world.ego, world.cars, with_cars=with_cars)
 
     def render(self, result: Any, path: Path) -> None:
         """Draw an episode (``qlap run --render``): PNG overview, or a GIF that follows the car."""
@@ -127,8 +120,7 @@ class DrivingDomain:
         e = world.ego
         model = world.layout.model
         # Centre distance to the nearest cone or puddle (the authors' "min_cone_distance").
-        dist = np.hypot(model.static_x - e.x, model.static_y - e.y)
-        nearest = float(dist.min()) if len(dist) else math.inf
+        nearest = kernel.nearest(float(e.x), float(e.y), model.static_x, model.static_y)
         return {
             "x": e.x,
             "y": e.y,

@@ -36,8 +36,9 @@ def step(state: CarState, acc: float, rate: float, dt: float, friction: float) -
 
 def coast(cars: np.ndarray, dt: float) -> np.ndarray:
     """Other cars (rows of ``[x, y, v, heading]``) one tick later: zero control, no friction."""
-    d = cars[:, 2] * dt
-    out = cars.copy()
-    out[:, 0] += np.cos(cars[:, 3]) * d
-    out[:, 1] += np.sin(cars[:, 3]) * d
-    return out
+    # Plain floats: a scenario has a handful of cars, too few for array calls to pay off.
+    rows = [
+        (x + math.cos(h) * (v * dt), y + math.sin(h) * (v * dt), v, h)
+        for x, y, v, h in cars.tolist()
+    ]
+    return np.array(rows, dtype=float).reshape(-1, 4)

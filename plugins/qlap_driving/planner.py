@@ -3,20 +3,31 @@
 The plan is ``H`` controls ``[a_0, w_0, ..., a_{H-1}, w_{H-1}]``; the objective is
 ``R = Σ_{t=1..H} weights·φ(S_t)`` over the predicted states (other cars at constant velocity).
 The authors' optimiser is ``sgd``: from zeros, ``iterations`` steps ``u ← clip(u + lr·∇R)``.
-``lbfgs`` runs scipy's bounded L-BFGS-B instead. The 4-state rollout and its adjoint are
-plain-float loops over the horizon; the features are batched over states and repellers.
+``lbfgs`` runs scipy's bounded L-BFGS-B instead. The rollout, its adjoint and the SGD loop are
+compiled (``kernel.py``); each plan first selects the repellers its states can reach.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Sequence
+from dataclasses import dataclass
 
 import numpy as np
 
+from qlap_driving import kernel
 from qlap_driving.dynamics import CarState
-from qlap_driving.features import FeatureModel, Scene
+from qlap_driving.features import FeatureModel
 from qlap_driving.world import PlannerConfig
+
+
+@dataclass(frozen=True)
+class Scene:
+    """The repeller columns one plan can reach, and their positions (states x columns)."""
+
+    columns: np.ndarray
+    ox: np.ndarray
+    oy: np.ndarray
 
 
 class Planner:
@@ -41,16 +52,32 @@ class Planner:
             v += bound * dt
         return total
 
-    def scene(self, ego: CarState, cars: np.ndarray, weights: np.ndarray) -> Scene:
-        return self.model.scene(
-            ego.y, cars, self.times, self.reach(ego.v), with_cars=True, weights=weights
+    def scene(
+        self, ego: CarState, cars: np.ndarray, weights: np.ndarray, reach: float | None = None
+    ) -> Scene:
+        """The repellers of nonzero weight within ``reach`` (default: what the plan can reach)."""
+        reach = self.reach(ego.v) if reach is None else reach
+        cols, ox, oy = kernel.scene(
+            float(ego.y), cars, self.times, float(reach), weights, True, self.model.tables
         )
+        return Scene(cols, ox, oy)
 
     def objective(
         self, u: Sequence[float], ego: CarState, scene: Scene, weights: np.ndarray
-    ) -> tuple[float, list[float]]:
+    ) -> tuple[float, np.ndarray]:
         """R(u) and dR/du for the flat control vector ``u``."""
-        return self._evaluate(list(u), ego, scene, weights, value=True)
+        grad = np.empty(2 * self.horizon)
+        total = kernel.objective(
+            np.array(u, dtype=float),
+            tuple(map(float, ego)),
+            self.dt,
+            self.friction,
+            weights,
+            self.model.tables,
+            (scene.columns, scene.ox, scene.oy),
+            grad,
+        )
+        return total, grad
 
     def plan(
         self,
@@ -61,74 +88,41 @@ class Planner:
     ) -> np.ndarray:
         """The optimised plan as an (H, 2) array; its first row is the control to apply."""
         cfg = self.config
-        scene = self.scene(ego, cars, weights)
         n = 2 * self.horizon
-        u = [0.0] * n if start is None else [float(a) for a in start]
+        u = np.zeros(n) if start is None else np.array(start, dtype=float)
         bound = cfg.control_bound
         if cfg.optimizer == "sgd":
-            lr = cfg.learning_rate
-            for _ in range(cfg.iterations):
-                _, g = self._evaluate(u, ego, scene, weights, value=False)
-                u = [min(max(a + lr * b, -bound), bound) for a, b in zip(u, g, strict=True)]
-            return np.array(u).reshape(self.horizon, 2)
+            kernel.sgd(
+                u,
+                tuple(map(float, ego)),
+                cars,
+                weights,
+                self.dt,
+                self.friction,
+                self.times,
+                float(self.reach(ego.v)),
+                cfg.iterations,
+                cfg.learning_rate,
+                bound,
+                self.model.tables,
+            )
+            return u.reshape(self.horizon, 2)
 
         # Imported here: scipy.optimize costs ~0.6 s to import and the default SGD never needs it.
         from scipy.optimize import minimize
 
+        scene = self.scene(ego, cars, weights)
+
         def negative(z: np.ndarray) -> tuple[float, np.ndarray]:
-            r, g = self._evaluate(z.tolist(), ego, scene, weights, value=True)
-            return -r, -np.array(g)
+            r, g = self.objective(z, ego, scene, weights)
+            return -r, -g
 
         res = minimize(
             negative,
-            np.array(u),
+            u,
             jac=True,
             method="L-BFGS-B",
             bounds=[(-bound, bound)] * n,
             options={"maxiter": cfg.iterations},
         )
         return res.x.reshape(self.horizon, 2)
-
-    def _evaluate(
-        self, u: list[float], ego: CarState, scene: Scene, weights: np.ndarray, *, value: bool
-    ) -> tuple[float, list[float]]:
-        dt, f = self.dt, self.friction
-        half_dt2 = 0.5 * dt * dt
-        x, y, v, h = ego
-        xs, ys, vs, hs = [], [], [], []
-        pre = []
-        for t in range(self.horizon):
-            acc, rate = u[2 * t], u[2 * t + 1]
-            c, s = math.cos(h), math.sin(h)
-            a_tot = acc - f * v * abs(v)
-            d = v * dt + a_tot * half_dt2
-            pre.append((c, s, d, v))
-            x += c * d
-            y += s * d
-            v += a_tot * dt
-            h += rate * dt
-            xs.append(x)
-            ys.append(y)
-            vs.append(v)
-            hs.append(h)
-        states = np.array((xs, ys, vs, hs))
-        total, gx, gy, gv, gh = self.model.reward_gradient(
-            states[0], states[1], states[2], states[3], scene, weights, value=value
-        )
-        gx, gy, gv, gh = gx.tolist(), gy.tolist(), gv.tolist(), gh.tolist()
-        # Adjoint pass: (lx, ly, lv, lh) is dR/dS_{t+1} including everything after it.
-        grad = [0.0] * (2 * self.horizon)
-        lx = ly = lv = lh = 0.0
-        for t in range(self.horizon - 1, -1, -1):
-            lx += gx[t]
-            ly += gy[t]
-            lv += gv[t]
-            lh += gh[t]
-            c, s, d, v0 = pre[t]
-            dd = lx * c + ly * s
-            da = dd * half_dt2 + lv * dt
-            grad[2 * t] = da
-            grad[2 * t + 1] = lh * dt
-            lh += d * (ly * c - lx * s)
-            lv += dd * dt - da * 2 * f * abs(v0)
-        return total, grad

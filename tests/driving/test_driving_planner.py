@@ -7,6 +7,7 @@ import numpy as np
 import pytest
 from paper_scenarios import SEED, scenario
 
+from qlap_driving import kernel
 from qlap_driving.domain import DrivingDomain
 from qlap_driving.dynamics import CarState
 from qlap_driving.world import PlannerConfig
@@ -87,10 +88,9 @@ def test_dropping_far_repellers_changes_nothing(name):
     for ego in states(np.random.default_rng(3), 10):
         u = np.random.default_rng(1).uniform(-1.5, 1.5, 10)
         near = planner.scene(ego, world.cars, weights)
-        every = model.scene(
-            ego.y, world.cars, planner.times, math.inf, with_cars=True, weights=weights
-        )
-        assert every.ox.shape[-1] == model.params[True].shape[1]
+        every = planner.scene(ego, world.cars, weights, reach=math.inf)
+        nonzero = weights[model.table[kernel.FEATURE].astype(int)] != 0
+        assert len(every.columns) == nonzero.sum() > len(near.columns)
         r1, g1 = planner.objective(u, ego, near, weights)
         r2, g2 = planner.objective(u, ego, every, weights)
         assert r1 == pytest.approx(r2, abs=1e-9)

@@ -31,20 +31,22 @@ class TimedDomain:
         self._domain = domain
         self.seconds: dict[str, float] = defaultdict(float)
         self.calls: dict[str, int] = defaultdict(int)
+        for name in CALLS:
+            setattr(self, name, self._timed(name, getattr(domain, name)))
 
     def __getattr__(self, name: str):
-        inner = getattr(self._domain, name)
-        if name not in CALLS:
-            return inner
+        return getattr(self._domain, name)
+
+    def _timed(self, name, inner):
+        seconds, calls, clock = self.seconds, self.calls, time.perf_counter
 
         def timed(*args, **kwargs):
-            start = time.perf_counter()
-            try:
-                return inner(*args, **kwargs)
-            finally:
-                key = f"plan ({kwargs['role']})" if name == "plan" else name
-                self.seconds[key] += time.perf_counter() - start
-                self.calls[key] += 1
+            start = clock()
+            out = inner(*args, **kwargs)
+            key = f"plan ({kwargs['role']})" if name == "plan" else name
+            seconds[key] += clock() - start
+            calls[key] += 1
+            return out
 
         return timed
 

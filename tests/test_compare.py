@@ -210,7 +210,8 @@ def test_utterance_file_and_seed_list(tmp_path):
 
 
 def test_killed_sweep_resumes_to_the_same_results(tmp_path):
-    scenario = short_scenario(tmp_path, "cp", steps=120, windows=((20, 30), (50, 60), (80, 90)))
+    # Long enough episodes that the kill lands while most are still to run.
+    scenario = short_scenario(tmp_path, "cp", steps=1000, windows=((20, 30), (50, 60), (80, 90)))
     args = [
         scenario,
         "--methods",
@@ -232,13 +233,13 @@ def test_killed_sweep_resumes_to_the_same_results(tmp_path):
     )
     deadline = time.time() + 120
     while time.time() < deadline:
-        if (killed / "results.csv").exists() and len(read_rows(killed)) >= 12:
+        if (killed / "results.csv").exists() and read_rows(killed):
             break
-        time.sleep(0.05)
+        time.sleep(0.02)
     os.killpg(proc.pid, signal.SIGKILL)
     proc.wait()
     partial = read_rows(killed)
-    assert 12 <= len(partial) < 38
+    assert 1 <= len(partial) < len(read_rows(whole))
 
     resumed = runner.invoke(app, ["compare", *args, "--out", str(killed)])
     assert resumed.exit_code == 0, resumed.output

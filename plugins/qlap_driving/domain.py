@@ -103,8 +103,8 @@ class DrivingDomain:
         return replace(world, ego=ego)
 
     def step_ego(self, ego: CarState, control: np.ndarray) -> CarState:
-        acc, rate = control
-        return dynamics.step(ego, float(acc), float(rate), self.config.dt, self.config.friction)
+        acc, rate = np.asarray(control, dtype=float).tolist()
+        return dynamics.step(ego, acc, rate, self.config.dt, self.config.friction)
 
     def features(self, world: DrivingWorld) -> np.ndarray:
         with_cars = self.config.fidelity.learner_sees_cars

@@ -18,6 +18,8 @@ from typing import NamedTuple
 
 import numpy as np
 
+from qlap_driving.kernel import njit
+
 
 class CarState(NamedTuple):
     x: float
@@ -34,11 +36,15 @@ def step(state: CarState, acc: float, rate: float, dt: float, friction: float) -
     return CarState(x + math.cos(h) * d, y + math.sin(h) * d, v + a_tot * dt, h + rate * dt)
 
 
+@njit(cache=True)
 def coast(cars: np.ndarray, dt: float) -> np.ndarray:
     """Other cars (rows of ``[x, y, v, heading]``) one tick later: zero control, no friction."""
-    # Plain floats: a scenario has a handful of cars, too few for array calls to pay off.
-    rows = [
-        (x + math.cos(h) * (v * dt), y + math.sin(h) * (v * dt), v, h)
-        for x, y, v, h in cars.tolist()
-    ]
-    return np.array(rows, dtype=float).reshape(-1, 4)
+    out = np.empty_like(cars)
+    for i in range(cars.shape[0]):
+        x, y, v, h = cars[i, 0], cars[i, 1], cars[i, 2], cars[i, 3]
+        d = v * dt
+        out[i, 0] = x + math.cos(h) * d
+        out[i, 1] = y + math.sin(h) * d
+        out[i, 2] = v
+        out[i, 3] = h
+    return out

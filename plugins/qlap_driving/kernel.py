@@ -106,13 +106,10 @@ def scene(ego_y, cars, times, reach, weights, with_cars, model):
 
 @njit(cache=True, error_model="numpy")
 def values(ego, cars, with_cars, model, out):
-    """The feature vector of ``ego`` = (x, y, v, heading) into ``out``, the cars where they are.
-
-    Every repeller is evaluated: those out of range give exactly 1.
-    """
+    """The feature vector of ``ego`` = (x, y, v, heading) into ``out``, the cars where they are."""
     x, y, v, h = ego
     shape, lanes, table = model[0], model[1], model[2]
-    cols, ox, oy = scene(y, cars, NOW, math.inf, NO_WEIGHTS, with_cars, model)
+    cols, ox, oy = scene(y, cars, NOW, 0.0, NO_WEIGHTS, with_cars, model)
     n = cols.shape[0]
     parts = np.empty((5, n))
     out[:] = 1.0

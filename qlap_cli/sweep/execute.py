@@ -14,7 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from qlap_cli.sweep.plan import Job, SweepSettings
-from qlap_cli.sweep.results import RESULTS, job_keys, read_results, row_key, write_results
+from qlap_cli.sweep.results import RESULTS, ResultsWriter, job_keys, read_results, row_key
 from qlap_cli.sweep.worker import run_job
 
 
@@ -35,7 +35,7 @@ def sweep(
     on_start: Callable[[int], None] | None = None,
     on_done: Callable[[Job, list[dict[str, Any]]], None] | None = None,
 ) -> SweepOutcome:
-    """Run the jobs not already done in ``out_dir/results.csv``, writing after each one.
+    """Run the jobs not already done in ``out_dir/results.csv``, writing as they finish.
 
     ``on_start(skipped)`` is told how many jobs were already done; ``on_done`` hears each
     finished job with its rows.
@@ -59,6 +59,7 @@ def sweep(
     failed = 0
     pending: set[Future] = set()
     by_future: dict[Future, Job] = {}
+    writer = ResultsWriter(path)
     try:
         for job in todo:
             future = executor.submit(run_job, job, settings)
@@ -71,13 +72,15 @@ def sweep(
                 new_rows = future.result()
                 failed += sum(r["status"] != "ok" for r in new_rows)
                 rows.update({row_key(r): r for r in new_rows})
-                write_results(path, _ordered(rows, jobs))
+                writer.offer(lambda: _ordered(rows, jobs))
                 if on_done is not None:
                     on_done(job, new_rows)
     except BaseException:
         for future in pending:
             future.cancel()
         raise
+    finally:
+        writer.flush()
     planned = {k for j in jobs for k in job_keys(j)}
     return SweepOutcome(
         rows=[r for r in _ordered(rows, jobs) if row_key(r) in planned],

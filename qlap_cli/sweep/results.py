@@ -4,7 +4,8 @@ interrupted sweep always leaves a valid file."""
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterable
+import time
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -61,3 +62,32 @@ def write_results(path: Path, rows: Iterable[dict[str, Any]]) -> None:
         columns.update(dict.fromkeys(row))
     table = [{c: row.get(c, "") for c in columns} for row in rows]
     atomic_write_text(path, csv_text(table))
+
+
+class ResultsWriter:
+    """Rewrites results.csv as a sweep goes: at once for the first rows, then at most every
+    ``interval`` seconds (or ten times as long as a rewrite takes, on a long sweep), and on
+    :meth:`flush`. Rewriting the whole file after each of thousands of episodes would cost
+    more than the episodes; a killed sweep loses at most the last interval, which a rerun
+    runs again."""
+
+    def __init__(self, path: Path, interval: float = 1.0) -> None:
+        self.path = path
+        self.interval = interval
+        self._due = 0.0
+        self._pending: Callable[[], Iterable[dict[str, Any]]] | None = None
+
+    def offer(self, rows: Callable[[], Iterable[dict[str, Any]]]) -> None:
+        """Note that the rows (computed by ``rows()`` when written) changed; write if due."""
+        self._pending = rows
+        if time.monotonic() >= self._due:
+            self.flush()
+
+    def flush(self) -> None:
+        if self._pending is None:
+            return
+        started = time.monotonic()
+        write_results(self.path, self._pending())
+        self._pending = None
+        now = time.monotonic()
+        self._due = now + max(self.interval, 10 * (now - started))

@@ -170,5 +170,12 @@ class Kinematics:
         jacr = np.zeros((3, self.model.nv))
         mujoco.mj_jacSite(self.model, self.data, jacp, jacr, self.site)
         J = np.vstack((jacp[:, self.dofs], jacr[:, self.dofs]))
-        inverse = J.T @ np.linalg.inv(J @ J.T + self.DAMPING**2 * np.eye(6))
-        return inverse[:, :3]
+        # Jᵀ(JJᵀ + λ²I)⁻¹, translation columns only, by MuJoCo's Cholesky: LAPACK's inverse
+        # gave different bits with one BLAS thread or two (so results depended on the core
+        # count) and took milliseconds when the cores were shared.
+        A = J @ J.T + self.DAMPING**2 * np.eye(6)
+        mujoco.mju_cholFactor(A, 0.0)
+        columns = np.empty((3, 6))
+        for k, unit in enumerate(np.eye(6)[:3]):
+            mujoco.mju_cholSolve(columns[k], A, unit)
+        return J.T @ columns.T

@@ -52,16 +52,36 @@ def compare_command(
     no_cache: NoCacheOpt = False,
     offline: OfflineOpt = False,
     workers: Annotated[
-        int | None, typer.Option("--workers", min=1, help="Worker processes (default: cores).")
+        int | None,
+        typer.Option(
+            "--workers",
+            min=1,
+            help="Worker processes (default: cores); with Ray, tasks in flight (2 x its CPUs).",
+        ),
     ] = None,
     max_concurrency: Annotated[
         int,
         typer.Option(
             "--max-concurrency",
             min=1,
-            help="Episodes in flight at once (one process each) with a network backend.",
+            help="Episodes in flight at once (one process or task each) with a network backend.",
         ),
     ] = 8,
+    executor_name: Annotated[
+        str,
+        typer.Option(
+            "--executor",
+            help="Where episodes run: 'process' (this machine) or 'ray' (a Ray cluster).",
+        ),
+    ] = "process",
+    address: Annotated[
+        str | None,
+        typer.Option(
+            "--address",
+            help="With --executor ray: the cluster ('auto', 'ray://HOST:10001'); "
+            "default: a local Ray started for the sweep.",
+        ),
+    ] = None,
     out: Annotated[
         str, typer.Option("--out", help="Directory for results.csv, summary.json and figures.")
     ] = "qlap-results",
@@ -69,10 +89,8 @@ def compare_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Run every (scenario, method, utterance, seed) episode; resume where a run stopped."""
-    from concurrent.futures import ProcessPoolExecutor
-
     from qlap_cli import outputs
-    from qlap_cli.sweep import execute, plan, report
+    from qlap_cli.sweep import execute, executors, plan, report
     from qlap_cli.sweep.results import RESULTS
 
     if seeds is not None and seed_list is not None:
@@ -93,12 +111,15 @@ def compare_command(
     jobs = plan.plan(scns, upds, words, seed_values, backend=backend, model=model)
     sweep_settings = plan.SweepSettings(backend=backend, backend_settings=settings, regret=regret)
     console = make_console(stderr=as_json)
-    if network:
-        # Episodes waiting on a model: one process each, so their simulation CPU spreads over
-        # the cores too; forked children inherit the client library the probe imported.
-        executor = ProcessPoolExecutor(max_workers=max_concurrency, mp_context=_fork_context())
-    else:
-        executor = ProcessPoolExecutor(max_workers=workers or execute.default_workers())
+    pool = executors.open_pool(
+        executor_name,
+        jobs,
+        workers=workers,
+        network=network,
+        max_concurrency=max_concurrency,
+        address=address,
+    )
+    executor = pool.executor
     try:
         with SweepProgress(len(jobs)) as progress:
             outcome = execute.sweep(
@@ -106,6 +127,7 @@ def compare_command(
                 sweep_settings,
                 out_dir,
                 executor=executor,
+                in_flight=pool.in_flight,
                 on_start=progress.skip,
                 on_done=progress.advance,
             )
@@ -144,14 +166,6 @@ def report_command(
     data = report.write_all(report.rows_from(out_dir), out_dir, make_console(stderr=as_json))
     if as_json:
         echo_json(data)
-
-
-def _fork_context():
-    """Fork where the platform has it (no re-import per worker), else the default."""
-    import multiprocessing
-
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods else None)
 
 
 def _seed_list(text: str) -> list[int]:

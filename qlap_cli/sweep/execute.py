@@ -10,6 +10,7 @@ import os
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
 from dataclasses import dataclass
+from itertools import islice
 from pathlib import Path
 from typing import Any
 
@@ -32,13 +33,14 @@ def sweep(
     out_dir: Path,
     *,
     executor: Executor,
+    in_flight: int | None = None,
     on_start: Callable[[int], None] | None = None,
     on_done: Callable[[Job, list[dict[str, Any]]], None] | None = None,
 ) -> SweepOutcome:
     """Run the jobs not already done in ``out_dir/results.csv``, writing as they finish.
 
-    ``on_start(skipped)`` is told how many jobs were already done; ``on_done`` hears each
-    finished job with its rows.
+    At most ``in_flight`` jobs are submitted at a time (``None``: all at once). ``on_start``
+    is told how many jobs were already done; ``on_done`` hears each finished job with its rows.
     """
     path = out_dir / RESULTS
     existing = {row_key(r): r for r in read_results(path)}
@@ -60,13 +62,19 @@ def sweep(
     pending: set[Future] = set()
     by_future: dict[Future, Job] = {}
     writer = ResultsWriter(path)
-    try:
-        for job in todo:
+    waiting = iter(todo)
+
+    def submit(count: int) -> None:
+        for job in islice(waiting, count):
             future = executor.submit(run_job, job, settings)
             by_future[future] = job
             pending.add(future)
+
+    try:
+        submit(in_flight or len(todo))
         while pending:
             done, pending = wait(pending, return_when=FIRST_COMPLETED)
+            submit(len(done))
             for future in done:
                 job = by_future.pop(future)
                 new_rows = future.result()

@@ -69,11 +69,16 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
         }
     except Exception as err:  # noqa: BLE001 - a sweep records any episode failure and goes on
         message = " ".join(f"{type(err).__name__}: {err}".split())
-        base = {
-            "status": "failed",
-            "error": message,
-            "wall_s": round(time.perf_counter() - started, 4),
-        }
+        return failed_rows(job, message, time.perf_counter() - started)
+    return _rows(job, base)
+
+
+def failed_rows(job: Job, message: str, seconds: float) -> list[dict[str, Any]]:
+    """The rows of a job that failed with ``message`` after ``seconds``."""
+    return _rows(job, {"status": "failed", "error": message, "wall_s": round(seconds, 4)})
+
+
+def _rows(job: Job, base: dict[str, Any]) -> list[dict[str, Any]]:
     return [
         {
             "scenario": job.scenario,

@@ -1,12 +1,16 @@
 """Time the paper's whole driving grid with the mock backend, then print its table.
 
 4 scenarios × (pHRI once per seed + masked, language-only, QuickLAP, No-Context × 6
-utterances) × 5 seeds = 500 episodes. Usage: python benchmarks/bench_compare.py [--workers N]
+utterances) × 5 seeds = 500 episodes, as one ``qlap compare`` command: process start-up,
+imports, workers and result files included.
+
+    python benchmarks/bench_compare.py [--workers N] [--seeds 5] [--executor ray] [--json]
 """
 
 from __future__ import annotations
 
 import argparse
+import csv
 import json
 import subprocess
 import sys
@@ -23,11 +27,10 @@ PAPER = {  # appendix per-scenario table: pHRI, Masked dPhi, QuickLAP
 }
 
 
-def main() -> None:
-    parser = argparse.ArgumentParser(description=__doc__)
-    parser.add_argument("--workers", type=int, default=None)
-    parser.add_argument("--seeds", type=int, default=5)
-    args = parser.parse_args()
+def run_grid(
+    seeds: int = 5, workers: int | None = None, executor: str = "process"
+) -> tuple[float, list[dict[str, str]], dict]:
+    """Wall seconds of the grid, its result rows and its summary."""
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [
             sys.executable,
@@ -40,23 +43,49 @@ def main() -> None:
             "--utterances",
             "paper",
             "--seeds",
-            str(args.seeds),
+            str(seeds),
             "--backend",
             "mock",
             "--out",
             tmp,
+            "--executor",
+            executor,
             "--json",
         ]
-        if args.workers:
-            cmd += ["--workers", str(args.workers)]
+        if workers:
+            cmd += ["--workers", str(workers)]
         started = time.perf_counter()
         done = subprocess.run(cmd, capture_output=True, text=True)
         wall = time.perf_counter() - started
         if done.returncode != 0:
             sys.exit(f"compare failed:\n{done.stderr[-2000:]}")
-        summary = json.loads(done.stdout)
-        lines = (Path(tmp) / "results.csv").read_text().count("\n") - 1
-    print(f"full grid: {lines} result rows in {wall:.1f} s")
+        with (Path(tmp) / "results.csv").open(newline="") as handle:
+            rows = list(csv.DictReader(handle))
+    return wall, rows, json.loads(done.stdout)
+
+
+def episode_seconds(rows: list[dict[str, str]]) -> float:
+    """The episodes' own time (each episode once, though pHRI's rows repeat per utterance)."""
+    seen = {}
+    for r in rows:
+        words = "" if r["method"] == "phri" else r["utterance"]
+        seen[(r["scenario"], r["method"], r["seed"], words)] = float(r["wall_s"])
+    return sum(seen.values())
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--workers", type=int, default=None)
+    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--executor", choices=["process", "ray"], default="process")
+    parser.add_argument("--json", action="store_true", help="Print the timings as JSON.")
+    args = parser.parse_args()
+    wall, rows, summary = run_grid(args.seeds, args.workers, args.executor)
+    inside = episode_seconds(rows)
+    if args.json:
+        print(json.dumps({"wall": wall, "rows": len(rows), "episode_seconds": inside}))
+        return
+    print(f"full grid: {len(rows)} result rows in {wall:.1f} s ({inside:.1f} s inside episodes)")
     cells = {(c["scenario"], c["method"]): c for c in summary["by_scenario"]}
     methods = summary["methods"]
     print("| scenario | " + " | ".join(methods) + " | paper pHRI / Masked / QuickLAP |")

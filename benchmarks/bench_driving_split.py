@@ -1,6 +1,7 @@
 """Where one driving episode's time goes: every call of the episode loop to the domain timed.
 
     python benchmarks/bench_driving_split.py [--repeat 5] [--scenario cpc4] [--optimizer lbfgs]
+                                             [--json]
 
 What no domain call covers is the episode loop itself and the learning update. Prints the
 split of the fastest of ``--repeat`` episodes (pHRI updates, the authors' first seed).
@@ -9,6 +10,7 @@ split of the fastest of ``--repeat`` episodes (pHRI updates, the authors' first 
 from __future__ import annotations
 
 import argparse
+import json
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -29,6 +31,7 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=5)
     parser.add_argument("--scenario", default="cpc4")
     parser.add_argument("--optimizer", choices=["sgd", "lbfgs"], default=None)
+    parser.add_argument("--json", action="store_true", help="Print the split as JSON.")
     args = parser.parse_args()
     scn = load_scenario(SCENARIOS / f"{args.scenario}.yaml")
     base = DrivingDomain.from_scenario(scn)
@@ -50,7 +53,11 @@ def main() -> None:
         if best is None or wall < best[0]:
             best = (wall, watch)
     wall, watch = best
-    watch.report(f"{scn.name} episode (best of {args.repeat})", wall, "episode loop, update")
+    rest = "episode loop, update"
+    if args.json:
+        print(json.dumps({"scenario": scn.name, "wall": wall, "parts": watch.parts(wall, rest)}))
+        return
+    watch.report(f"{scn.name} episode (best of {args.repeat})", wall, rest)
 
 
 if __name__ == "__main__":

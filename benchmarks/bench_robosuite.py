@@ -1,17 +1,24 @@
 """Seconds per robosuite two-block episode (QuickLAP, mock backend), after the first.
 
-    python benchmarks/bench_robosuite.py [--repeat 2] [--method quicklap] [--split]
+    python benchmarks/bench_robosuite.py [--repeat 2] [--method quicklap] [--split] [--json]
+    python benchmarks/bench_robosuite.py --sweep [--json]
 
 The first episode of a process also builds the robosuite environment (a few seconds) and, on a
 machine's very first run, JIT-compiles robosuite's numba kernels (about 20 s, cached in
 ``__pycache__`` or ``NUMBA_CACHE_DIR`` afterwards); it is reported separately. ``--split``
 then times one more episode part by part: MuJoCo's physics (``sim.step``), the rest of
 robosuite's ``env.step`` (its controller, observables), our MPC and the domain's own code.
+``--sweep`` instead runs the README's two-block sweep (95 episodes, a few minutes) as one
+command and prints its wall time and the README's table.
 """
 
 from __future__ import annotations
 
 import argparse
+import json
+import subprocess
+import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -22,7 +29,41 @@ from qlap_cli import assemble, runner
 from qlap_robosuite.features import FeatureModel
 
 SCENARIO = Path(__file__).resolve().parents[1] / "scenarios" / "robosuite" / "two_block.yaml"
+METHODS = ("phri", "masked", "language-only", "quicklap")
+PAPER = ("0.1018 ± 0.0001", "0.1000 ± 0.0002", "0.0427 ± 0.0043", "0.0444 ± 0.0052")  # gpt-4o
 DOMAIN_CALLS = ("reset", "plan", "step", "step_ego", "features", "describe", "with_ego")
+
+
+def sweep() -> tuple[float, dict]:
+    """Wall seconds of the README's two-block sweep, and its summary."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "qlap_cli", "compare", str(SCENARIO), "--methods"]
+        cmd += [",".join(METHODS), "--utterances", "paper", "--seeds", "5", "--out", tmp]
+        started = time.perf_counter()
+        done = subprocess.run([*cmd, "--json"], capture_output=True, text=True)
+        wall = time.perf_counter() - started
+    if done.returncode != 0:
+        sys.exit(f"compare failed:\n{done.stderr[-2000:]}")
+    return wall, json.loads(done.stdout)
+
+
+def sweep_table(summary: dict) -> list[str]:
+    """The README's rows: NMSE sum form ± SEM, mean form (÷ features), the paper's."""
+    cells = {c["method"]: c for c in summary["by_scenario"]}
+    n = len(assemble.scenario(SCENARIO).feature_names)
+    mean = [
+        f"{cells[m]['nmse'] / n:.4f}" + (f" ± {cells[m]['sem'] / n:.4f}" if cells[m]["sem"] else "")
+        for m in METHODS
+    ]
+    return [
+        "| NMSE | " + " | ".join(METHODS) + " |",
+        "|---" * (len(METHODS) + 1) + "|",
+        "| qlap, sum form | "
+        + " | ".join(f"{cells[m]['nmse']:.4f} ± {cells[m]['sem']:.4f}" for m in METHODS)
+        + " |",
+        f"| qlap, mean form (÷ {n}) | " + " | ".join(mean) + " |",
+        "| paper (gpt-4o) | " + " | ".join(PAPER) + " |",
+    ]
 
 
 def main() -> None:
@@ -30,21 +71,30 @@ def main() -> None:
     parser.add_argument("--repeat", type=int, default=2)
     parser.add_argument("--method", default="quicklap")
     parser.add_argument("--split", action="store_true", help="Time one more episode by part.")
+    parser.add_argument("--sweep", action="store_true", help="Run the README's sweep instead.")
+    parser.add_argument("--json", action="store_true", help="Print the numbers as JSON.")
     args = parser.parse_args()
+    if args.sweep:
+        wall, summary = sweep()
+        if args.json:
+            print(json.dumps({"wall": wall, "table": sweep_table(summary)}))
+            return
+        print(f"{summary['episodes']} episodes in {wall:.0f} s")
+        print("\n".join(sweep_table(summary)))
+        return
     scn = assemble.scenario(SCENARIO)
     upd = assemble.updater(args.method)
     lm = assemble.backend(scn, "mock") if upd.uses_language else None
     start = time.perf_counter()
     domain = assemble.domain(scn)
     first = runner.run(scn, domain, upd, lm)
-    print(f"first episode (builds the environment): {time.perf_counter() - start:6.2f} s")
+    first_s = time.perf_counter() - start
     times = []
     for _ in range(args.repeat):
         result = runner.run(scn, domain, upd, lm)
         times.append(result.wall_s)
-    same = np.array_equal(result.final_weights, first.final_weights)
-    print(f"later episodes: best {min(times):6.2f} s, mean {np.mean(times):6.2f} s")
-    print(f"{args.method} NMSE {result.as_dict()['nmse']:.4f} (repeatable: {same})")
+    same = bool(np.array_equal(result.final_weights, first.final_weights))
+    out = {"first": first_s, "best": min(times), "mean": float(np.mean(times)), "same": same}
     if args.split:
         watch = Stopwatch()
         env = domain.env
@@ -60,7 +110,16 @@ def main() -> None:
         again = runner.run(scn, domain, upd, lm)
         wall = time.perf_counter() - start
         assert np.array_equal(again.final_weights, first.final_weights)
-        watch.report("one episode, by part", wall, "episode loop, update, language")
+        rest = "episode loop, update, language"
+        out["split"] = {"wall": wall, "parts": watch.parts(wall, rest)}
+    if args.json:
+        print(json.dumps(out))
+        return
+    print(f"first episode (builds the environment): {first_s:6.2f} s")
+    print(f"later episodes: best {out['best']:6.2f} s, mean {out['mean']:6.2f} s")
+    print(f"{args.method} NMSE {result.as_dict()['nmse']:.4f} (repeatable: {same})")
+    if args.split:
+        watch.report("one episode, by part", out["split"]["wall"], rest)
 
 
 if __name__ == "__main__":

@@ -39,13 +39,17 @@ class Stopwatch:
 
         setattr(obj, name, timed)
 
+    def parts(self, wall: float, rest: str = "everything else") -> dict[str, float]:
+        """Seconds per label, largest first, and what no label covers as ``rest``."""
+        out = dict(sorted(self.seconds.items(), key=lambda kv: -kv[1]))
+        out[rest] = wall - sum(self.seconds.values())
+        return out
+
     def report(self, title: str, wall: float, rest: str = "everything else") -> None:
         """Print each label's share of ``wall``; what no label covers is ``rest``."""
-        covered = sum(self.seconds.values())
         print(f"{title}: {wall * 1e3:.1f} ms")
         print(f"{'part':<34} {'ms':>8} {'share':>6} {'calls':>7} {'µs/call':>8}")
-        for key, sec in sorted(self.seconds.items(), key=lambda kv: -kv[1]):
-            n = self.calls[key]
-            print(f"{key:<34} {sec * 1e3:8.1f} {sec / wall:6.1%} {n:7d} {sec / n * 1e6:8.1f}")
-        other = wall - covered
-        print(f"{rest:<34} {other * 1e3:8.1f} {other / wall:6.1%}")
+        for key, sec in self.parts(wall, rest).items():
+            n = self.calls.get(key)
+            per_call = f"{n:7d} {sec / n * 1e6:8.1f}" if n else ""
+            print(f"{key:<34} {sec * 1e3:8.1f} {sec / wall:6.1%} {per_call}")

@@ -6,6 +6,7 @@ One module per command group; the commands are added to :data:`app` here, in the
 
 from __future__ import annotations
 
+import os
 import sys
 
 import pluggy
@@ -33,6 +34,11 @@ __all__ = ["app", "main"]
 
 def main() -> None:
     """Console-script entry point."""
+    # qlap's matrices are tiny and sweeps run one process per core: a second BLAS thread
+    # never helps, and when the cores are shared scipy's L-BFGS-B (planner.optimizer: lbfgs)
+    # ran 4-15x slower waiting on it. Libraries loaded from here on (scipy's BLAS) and the
+    # processes started for a sweep read this; an explicit setting wins.
+    os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
     app(prog_name="qlap")
 
 

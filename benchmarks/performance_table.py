@@ -1,0 +1,202 @@
+"""The README's performance table, measured: each row runs one of the bench scripts.
+
+    python benchmarks/performance_table.py [--before REV] [--robosuite-sweep] [--repeat 5]
+
+``--before REV`` also times the driving episode and its split on an older revision (extracted
+with ``git archive``, run first on PYTHONPATH), for the "was" figures. ``--robosuite-sweep``
+adds the two-block sweep (minutes). Timings are best-of-N wall times; on a shared machine run
+it when the load is low (``uptime`` is printed with the table).
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import subprocess
+import sys
+import tarfile
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+from bench_compare import run_grid
+from bench_llm_concurrency import sweep as llm_sweep
+from bench_mock import DPHI, FEATURES, UTTERANCES, bench
+
+from qlap_cli.interpretation import InterpretationRequest
+from qlap_mock import interpreter
+from qlap_mock.backend import MockBackend
+
+ROOT = Path(__file__).resolve().parents[1]
+HERE = Path(__file__).resolve().parent
+# What the qlap command sets (qlap_cli/cli/__init__.py), so in-process benchmarks measure it too.
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+
+def bench_json(script: str, *args: str, tree: Path | None = None) -> object:
+    """A bench script's ``--json`` output, run on this checkout or on the source ``tree``."""
+    env = dict(os.environ)
+    cwd = None
+    if tree is not None:
+        env["PYTHONPATH"] = os.pathsep.join([str(tree), str(tree / "plugins")])
+        cwd = tree  # so that nothing of this checkout shadows the old modules
+    cmd = [sys.executable, str(HERE / script), *args, "--json"]
+    done = subprocess.run(cmd, capture_output=True, text=True, env=env, cwd=cwd, check=True)
+    return json.loads(done.stdout.strip().splitlines()[-1])
+
+
+def best_wall(cmd: Sequence[str], repeat: int) -> float:
+    """Best wall seconds of a whole command."""
+    times = []
+    for _ in range(repeat):
+        start = time.perf_counter()
+        subprocess.run(cmd, capture_output=True, check=True, cwd=ROOT)
+        times.append(time.perf_counter() - start)
+    return min(times)
+
+
+def ms_range(values: Sequence[float]) -> str:
+    lo, hi = min(values) * 1e3, max(values) * 1e3
+    return f"{lo:.0f}–{hi:.0f} ms" if lo < 1000 else f"{lo / 1e3:.2f}–{hi / 1e3:.2f} s"
+
+
+def shares(split: dict, top: int = 5) -> str:
+    parts, wall = split["parts"], split["wall"]
+    return ", ".join(f"{k} {v / wall:.0%}" for k, v in list(parts.items())[:top])
+
+
+def old_tree(rev: str, into: Path) -> Path:
+    archive = subprocess.run(["git", "archive", rev], cwd=ROOT, capture_output=True, check=True)
+    path = into / rev
+    path.mkdir()
+    archive_file = into / "tree.tar"
+    archive_file.write_bytes(archive.stdout)
+    with tarfile.open(archive_file) as tar:
+        tar.extractall(path, filter="data")
+    return path
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--before", metavar="REV", help="Also time the driving episode at REV.")
+    parser.add_argument("--robosuite-sweep", action="store_true", help="Add the 95-episode sweep.")
+    parser.add_argument("--repeat", type=int, default=5)
+    args = parser.parse_args()
+    r = str(args.repeat)
+    rows: list[tuple[str, str, str]] = []
+
+    episodes = bench_json("bench_driving.py", "--repeat", r)
+    split = bench_json("bench_driving_split.py", "--repeat", r)
+    lbfgs = bench_json("bench_driving.py", "--repeat", "1", "--optimizer", "lbfgs")
+    was = was_split = ""
+    if args.before:
+        with tempfile.TemporaryDirectory() as tmp:
+            tree = old_tree(args.before, Path(tmp))
+            old = bench_json("bench_driving.py", "--repeat", "2", tree=tree)
+            old_split = bench_json("bench_driving_split.py", "--repeat", "2", tree=tree)
+        was = f"; at {args.before}: {ms_range([e['best'] for e in old])}"
+        was_split = f"; at {args.before} ({old_split['wall'] * 1e3:.0f} ms): {shares(old_split)}"
+    rows.append(
+        (
+            "one 440-step driving episode, in process (C, CP, CPC-3, CPC-4)",
+            f"{ms_range([e['best'] for e in episodes])} best, "
+            f"{ms_range([e['mean'] for e in episodes])} mean{was}",
+            "`bench_driving.py`",
+        )
+    )
+    rows.append(
+        (
+            "where a CPC-4 episode's time goes (robot/expert MPC, world, features, loop)",
+            f"{split['wall'] * 1e3:.0f} ms: {shares(split)}{was_split}",
+            "`bench_driving_split.py`",
+        )
+    )
+    rows.append(
+        (
+            "the same episodes with `planner.optimizer: lbfgs` (scipy's L-BFGS-B per plan)",
+            f"{ms_range([e['best'] for e in lbfgs])}",
+            "`bench_driving.py --optimizer lbfgs`",
+        )
+    )
+    qlap = [sys.executable, "-m", "qlap_cli"]
+    run_cmd = [*qlap, "run", "scenarios/driving/cpc4.yaml", "--method", "phri"]
+    rows.append(
+        (
+            "`qlap run scenarios/driving/cpc4.yaml --method phri`, whole command",
+            f"{best_wall(run_cmd, 3):.2f} s",
+            "this script",
+        )
+    )
+    grid = [run_grid() for _ in range(2)]
+    wall, grid_rows, _ = min(grid, key=lambda g: g[0])
+    ray_wall = run_grid(executor="ray")[0]
+    rows.append(
+        (
+            "the paper's driving grid (500 episodes, mock), whole command",
+            f"{wall:.1f} s ({len(grid_rows)} rows); with `--executor ray` "
+            f"(a local Ray started for it): {ray_wall:.1f} s",
+            "`bench_compare.py`",
+        )
+    )
+    robot = bench_json("bench_robosuite.py", "--repeat", "2", "--split")
+    rows.append(
+        (
+            "one robosuite two-block episode (after the first)",
+            f"{robot['best']:.2f} s (first in a process: {robot['first']:.1f} s); "
+            f"{shares(robot['split'], 4)}",
+            "`bench_robosuite.py --split`",
+        )
+    )
+    if args.robosuite_sweep:
+        robot_sweep = bench_json("bench_robosuite.py", "--sweep")
+        rows.append(
+            (
+                "the two-block sweep (95 episodes, mock), whole command",
+                f"{robot_sweep['wall']:.0f} s",
+                "`bench_robosuite.py --sweep`",
+            )
+        )
+    mock = MockBackend()
+    interpreter.build_lexicon(FEATURES)
+    requests = [InterpretationRequest(u, FEATURES, DPHI, DPHI * 0 + 1) for u in UTTERANCES]
+    cold = [bench(mock, q, 2000, cold=True) for q in requests]
+    warm = [bench(mock, q, 2000, cold=False) for q in requests]
+    rows.append(
+        (
+            "mock interpretation (attend + prefer)",
+            f"{min(cold):.0f}–{max(cold):.0f} µs first reading, "
+            f"{min(warm):.0f}–{max(warm):.0f} µs repeated",
+            "`bench_mock.py`",
+        )
+    )
+    delay = 0.5
+    slow, server, _ = llm_sweep(delay, 8)
+    instant, _, _ = llm_sweep(0.0, 8)
+    rows.append(
+        (
+            f"compare of 24 episodes against a loopback server sleeping {delay} s per request",
+            f"{slow:.1f} s wall vs {server.busy_s:.1f} s serial sum of the {server.count()} "
+            f"calls ({instant:.1f} s against an instant server)",
+            "`bench_llm_concurrency.py`",
+        )
+    )
+    parse = [*qlap, "parse", "Be careful.", "--scenario", "driving/c", "--backend", "mock"]
+    rows.append(
+        (
+            "`qlap --help`, `qlap parse --backend mock`",
+            f"{best_wall([*qlap, '--help'], 3):.2f} s, {best_wall(parse, 3):.2f} s",
+            "this script",
+        )
+    )
+    load = os.getloadavg()[0]
+    print(f"Measured on {os.cpu_count()} cores, load average {load:.1f} at the end.\n")
+    print("| what | measured | script |")
+    print("|---|---|---|")
+    for what, measured, script in rows:
+        print(f"| {what} | {measured} | {script} |")
+
+
+if __name__ == "__main__":
+    main()

@@ -59,21 +59,22 @@ def tokens(messages: list[dict[str, str]]) -> int:
     return litellm.token_counter(model=MODEL, messages=messages)
 
 
-def rss_of_children(pid: int) -> list[int]:
-    """Resident memory (bytes) of the process ``pid``'s children."""
+def memory_of_children(pid: int) -> list[int]:
+    """Proportional set size (bytes) of the process ``pid``'s children: their own memory plus
+    their share of what they share (forked workers share most of the parent's pages)."""
     out = []
     for child in Path(f"/proc/{pid}/task/{pid}/children").read_text().split():
         try:
-            status = Path(f"/proc/{child}/status").read_text()
+            rollup = Path(f"/proc/{child}/smaps_rollup").read_text()
         except OSError:
             continue
-        kb = next((line.split()[1] for line in status.splitlines() if line.startswith("VmRSS")), 0)
+        kb = next((line.split()[1] for line in rollup.splitlines() if line.startswith("Pss:")), 0)
         out.append(int(kb) * 1024)
     return out
 
 
 def worker_memory() -> int:
-    """Median resident memory of a worker holding an episode that waits on the model."""
+    """Median memory (PSS) of a worker process holding an episode that waits on the model."""
     scenario = ROOT / "scenarios" / "driving" / "c.yaml"
     samples: list[int] = []
     slow = FakeOpenAI(**answer_for(scenario), delay=0.3)
@@ -85,7 +86,7 @@ def worker_memory() -> int:
 
         def sample() -> None:
             while not stop.wait(0.5):
-                samples.extend(rss_of_children(proc.pid))
+                samples.extend(memory_of_children(proc.pid))
 
         thread = threading.Thread(target=sample)
         thread.start()
@@ -138,7 +139,7 @@ def main() -> None:
         "reply_tokens_mean": statistics.mean(reply_tokens),
         "usd_per_input_token": price.get("input_cost_per_token"),
         "usd_per_output_token": price.get("output_cost_per_token"),
-        "worker_rss_bytes": worker_memory(),
+        "worker_pss_bytes": worker_memory(),
         "seconds": time.perf_counter() - started,
     }
     if args.json:

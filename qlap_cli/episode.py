@@ -70,6 +70,21 @@ class SimulatedExpert:
         return self.utterance
 
 
+@dataclass(frozen=True)
+class Moment:
+    """What an observer of the loop (a window, a recorder) sees after step ``step``.
+
+    ``weights`` are the weights after this step's update, if it had one; ``robot_world`` is,
+    during a correction, the robot's counterfactual world at the start of the step.
+    """
+
+    step: int
+    world: Any
+    weights: np.ndarray
+    correcting: bool
+    robot_world: Any | None = None
+
+
 @dataclass
 class Episode:
     """Everything one episode produced; per-step arrays are indexed by ``step - 1``."""
@@ -97,8 +112,10 @@ def run_episode(
     person: Person,
     update: Callable[[Correction, np.ndarray], np.ndarray],
     progress: Callable[[int], None] | None = None,
+    observe: Callable[[Moment], None] | None = None,
 ) -> Episode:
-    """Run ``steps`` steps from ``domain.reset(seed)``, ``person`` correcting."""
+    """Run ``steps`` steps from ``domain.reset(seed)``, ``person`` correcting; ``observe``
+    is shown every step's :class:`Moment`."""
     theta = np.array(initial_weights, dtype=float)
     world = domain.reset(seed)
     out = Episode(final_weights=theta)
@@ -106,7 +123,7 @@ def run_episode(
     human: list[Any] = []
     robot: list[Any] = []
     start = 0
-    robot_ego = robot_control = None
+    robot_ego = robot_control = robot_world = None
     for k in range(1, steps + 1):
         control = person.act(k, world)
         correcting = control is not None
@@ -133,6 +150,8 @@ def run_episode(
         out.records.append(record)
         if progress is not None:
             progress(k)
+        if observe is not None:
+            observe(Moment(k, world, theta.copy(), correcting, robot_world if correcting else None))
     out.features = np.array(feats)
     out.weights = np.array(weights)
     out.final_weights = theta.copy()

@@ -16,8 +16,9 @@ import numpy as np
 
 from qlap_cli import metrics
 from qlap_cli.backends import LanguageBackend
-from qlap_cli.episode import Correction, Episode, Person, SimulatedExpert, run_episode
+from qlap_cli.episode import Correction, Episode, Moment, Person, SimulatedExpert, run_episode
 from qlap_cli.errors import BackendError, InterpretationError
+from qlap_cli.interpretation import Interpretation
 from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import Scenario
 from qlap_cli.serialize import jsonable
@@ -94,6 +95,84 @@ class RunResult:
         return rows
 
 
+@dataclass(frozen=True)
+class Update:
+    """One update as it happened: the weights before and after, what the words were read as
+    (``interpretation``, JSON-ready, ``None`` for rules without language) and, when the rule
+    could not use them, the ``fallback`` to the physical-only step and its reason."""
+
+    correction: Correction
+    before: np.ndarray
+    after: np.ndarray
+    interpretation: dict[str, Any] | None
+    fallback: dict[str, Any] | None
+
+
+#: Reads a correction's words for a rule: ``interpret(correction, theta, updater)``.
+Interpret = Callable[[Correction, np.ndarray, Updater], Interpretation]
+
+
+def interpreter_reader(interpreter: Interpreter) -> Interpret:
+    """The usual way to read words: ask ``interpreter`` with the rule's context and stages."""
+
+    def interpret(correction: Correction, theta: np.ndarray, updater: Updater) -> Interpretation:
+        dphi = correction.dphi if updater.context else None
+        return interpreter.interpret(correction.words, dphi, theta, stages=updater.language)
+
+    return interpret
+
+
+def apply_rule(
+    scn: Scenario,
+    updater: Updater,
+    correction: Correction,
+    theta: np.ndarray,
+    interpret: Interpret | None,
+) -> Update:
+    """``theta`` after ``updater`` learns from ``correction``.
+
+    A rule that uses language but gets no words, a reply that fails validation and a
+    non-finite step all fall back to the physical-only step α·ΔΦ, with the reason recorded.
+    """
+    dphi = correction.dphi
+    interp = None
+    reason = None
+    failed_trace: dict[str, Any] = {}
+    if updater.uses_language:
+        if interpret is None:
+            raise ValueError(f"updater '{updater.name}' needs a language backend")
+        if not (correction.words or "").strip():
+            reason = "no words came with this correction"
+        else:
+            try:
+                interp = interpret(correction, theta, updater)
+            except (InterpretationError, BackendError) as err:
+                reason = str(err)
+                failed_trace = getattr(err, "trace", {})
+    if reason is None:
+        delta = updater.delta(
+            UpdateInputs(
+                theta=theta,
+                dphi=dphi,
+                interpretation=interp,
+                params=scn.learning,
+                ground_truth=scn.ground_truth,
+            )
+        )
+        if not np.all(np.isfinite(delta)):
+            reason = f"the {updater.name} update was not finite"
+    fallback = None
+    if reason is not None:
+        delta = scn.learning.alpha * dphi
+        fallback = {"update": correction.index + 1, "reason": reason}
+        if failed_trace:
+            fallback["trace"] = jsonable(failed_trace)
+    record = None
+    if interp is not None:
+        record = {**interp.as_dict(scn.feature_names), "trace": jsonable(dict(interp.trace))}
+    return Update(correction, theta.copy(), theta + delta, record, fallback)
+
+
 def run(
     scn: Scenario,
     domain: Any,
@@ -104,67 +183,39 @@ def run(
     seed: int | None = None,
     person: Person | None = None,
     progress: Callable[[int], None] | None = None,
+    observe: Callable[[Moment], None] | None = None,
+    on_update: Callable[[Update], None] | None = None,
 ) -> RunResult:
     """Run one episode of ``scn`` on ``domain`` learning with ``updater``.
 
     ``backend`` may be ``None`` only for rules that use no language. ``person`` corrects the
-    robot; by default the scenario's simulated expert, in its windows, saying ``utterance``.
+    robot and speaks for themselves; by default the scenario's simulated expert, in its
+    windows, saying ``utterance``. ``observe`` sees every step, ``on_update`` every update.
     """
     if updater.uses_language and backend is None:
         raise ValueError(f"updater '{updater.name}' needs a language backend")
     seed = scn.seed if seed is None else seed
-    words = (utterance or scn.utterance) if updater.uses_language else None
+    words = (utterance or scn.utterance) if updater.uses_language and person is None else None
     if person is None:
         person = SimulatedExpert(
             domain, scn.demonstrator, scn.episode.windows, scn.episode.steps, words
         )
-    interpreter = (
-        Interpreter(backend, scn.features, scn.environment) if updater.uses_language else None
+    interpret = (
+        interpreter_reader(Interpreter(backend, scn.features, scn.environment))
+        if updater.uses_language
+        else None
     )
     interpretations: list[dict[str, Any] | None] = []
     fallbacks: list[dict[str, Any]] = []
-    names = scn.feature_names
 
     def update(correction: Correction, theta: np.ndarray) -> np.ndarray:
-        index, dphi = correction.index, correction.dphi
-        interp = None
-        reason = None
-        failed_trace: dict[str, Any] = {}
-        if interpreter is not None:
-            try:
-                interp = interpreter.interpret(
-                    correction.words,
-                    dphi if updater.context else None,
-                    theta,
-                    stages=updater.language,
-                )
-            except (InterpretationError, BackendError) as err:
-                reason = str(err)
-                failed_trace = getattr(err, "trace", {})
-        if reason is None:
-            delta = updater.delta(
-                UpdateInputs(
-                    theta=theta,
-                    dphi=dphi,
-                    interpretation=interp,
-                    params=scn.learning,
-                    ground_truth=scn.ground_truth,
-                )
-            )
-            if not np.all(np.isfinite(delta)):
-                reason = f"the {updater.name} update was not finite"
-        if reason is not None:
-            delta = scn.learning.alpha * dphi
-            fallback = {"update": index + 1, "reason": reason}
-            if failed_trace:
-                fallback["trace"] = jsonable(failed_trace)
-            fallbacks.append(fallback)
-        interpretations.append(
-            None
-            if interp is None
-            else {**interp.as_dict(names), "trace": jsonable(dict(interp.trace))}
-        )
-        return theta + delta
+        done = apply_rule(scn, updater, correction, theta, interpret)
+        interpretations.append(done.interpretation)
+        if done.fallback is not None:
+            fallbacks.append(done.fallback)
+        if on_update is not None:
+            on_update(done)
+        return done.after
 
     started = time.perf_counter()
     episode = run_episode(
@@ -175,6 +226,7 @@ def run(
         person=person,
         update=update,
         progress=progress,
+        observe=observe,
     )
     return RunResult(
         scenario=scn,

@@ -21,6 +21,7 @@ DEFAULT_PLUGINS = (
     "qlap_driving",
     "qlap_litellm",
     "qlap_robosuite",
+    "qlap_study",
 )
 
 pm = pluggy.PluginManager("qlap")

@@ -87,7 +87,7 @@ def run_command(
     if as_json:
         echo_json(data)
     else:
-        _print_run(data, out_dir, render_path)
+        print_run(data, out_dir, render_path)
 
 
 def _render_path(render: str):
@@ -101,7 +101,13 @@ def _render_path(render: str):
     return path
 
 
-def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
+def print_run(
+    data: dict[str, Any],
+    out_dir,
+    render_path,
+    files: tuple[str, str] = ("result.json", "trace.csv"),
+) -> None:
+    """The weights after each update, NMSE and what was written (``qlap run`` and sessions)."""
     from rich.table import Table
 
     console = make_console()
@@ -132,6 +138,6 @@ def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
             f"[yellow]update {fb['update']}: physical-only fallback — {fb['reason']}[/yellow]"
         )
     if out_dir is not None:
-        console.print(f"wrote {out_dir / 'result.json'} and {out_dir / 'trace.csv'}")
+        console.print(f"wrote {out_dir / files[0]} and {out_dir / files[1]}")
     if render_path is not None:
         console.print(f"wrote {render_path}")

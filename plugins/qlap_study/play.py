@@ -149,6 +149,7 @@ def run_block(
     seed: int | None = None,
     label: str,
     window: Any | None = None,
+    domain: Any | None = None,
     extra: Mapping[str, Any] | None = None,
 ) -> dict[str, Any]:
     """One session from start to folder: build the person for ``options`` (and a window,
@@ -181,7 +182,7 @@ def run_block(
     try:
         if window is not None:
             window.prepare(scn, label)
-        dom = assemble.domain(scn)
+        dom = domain if domain is not None else assemble.domain(scn)
         person = _person(spec, scn, dom, log, options, window, speech)
         if window is None:
             with EpisodeProgress(scn.episode.steps, f"{scn.name} {updater.name}") as advance:
@@ -224,4 +225,26 @@ def _person(
         grace_steps=round(options.grace_s / step_seconds(scn.domain, dom)),
         words_wait_s=options.words_wait_s,
         speech=speech,
+    )
+
+
+def watch(window: Any, scn: Any, domain: Any, weights: Any, title: str) -> None:
+    """Let the person watch the robot drive with ``weights``, no corrections (a study's
+    demonstration and learned-behaviour stages); Enter skips to the end."""
+    from qlap_cli.episode import run_episode
+    from qlap_study.persons import Spectator
+
+    def never(correction: Any, theta: np.ndarray) -> np.ndarray:
+        raise AssertionError("a spectator never corrects")
+
+    window.prepare(scn, title)
+    window.start(scn, domain)
+    run_episode(
+        domain,
+        seed=scn.seed,
+        initial_weights=np.asarray(weights, dtype=float),
+        steps=scn.episode.steps,
+        person=Spectator(window),
+        update=never,
+        observe=window.show,
     )

@@ -1,0 +1,91 @@
+"""The closing questionnaire, asked in the terminal: Likert items per algorithm (by code, the
+names stay hidden), optional notes, and a forced-choice ranking without ties."""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Mapping, Sequence
+from typing import Any
+
+import numpy as np
+
+from qlap_study.study.plan import Questionnaire
+
+#: ``ask(prompt, choices)`` returns the answer; ``choices`` are the allowed answers (``None``:
+#: any text, empty allowed).
+Ask = Callable[[str, Sequence[str] | None], str]
+
+
+def terminal_ask(prompt: str, choices: Sequence[str] | None) -> str:
+    """Ask on the terminal, asking again until the answer is one of ``choices``."""
+    import click
+
+    from qlap_cli.errors import QlapError
+
+    try:
+        if choices is None:
+            return click.prompt(prompt, default="", show_default=False)
+        return click.prompt(prompt, type=click.Choice(list(choices)), show_choices=False)
+    except click.exceptions.Abort:
+        raise QlapError(
+            "the questionnaire was not finished; the blocks are saved, so rerun the same "
+            "command to answer it"
+        ) from None
+
+
+def ask_all(
+    q: Questionnaire, codes: Sequence[int], ask: Ask, say: Callable[[str], None]
+) -> dict[str, Any]:
+    """Every answer of one participant, keyed by algorithm code."""
+    scale = [str(i) for i in range(1, q.scale + 1)]
+    answers: dict[str, Any] = {"scale": q.scale, "items": [], "likert": {}, "notes": {}}
+    answers["items"] = [
+        {"construct": i.construct, "text": i.text, "negative": i.negative} for i in q.items
+    ]
+    if q.items:
+        say(f"For each statement, answer 1 (strongly disagree) to {q.scale} (strongly agree).")
+    for code in codes:
+        if q.items:
+            say(f"Algorithm {code}")
+            answers["likert"][str(code)] = [
+                int(ask(f"  {item.text} [1-{q.scale}]", scale)) for item in q.items
+            ]
+        if q.notes:
+            answers["notes"][str(code)] = ask(f"  Notes on algorithm {code} (optional)", None)
+    if q.ranking:
+        say(f"Rank the algorithms by the codes {', '.join(map(str, codes))}; no ties.")
+        left = [str(c) for c in codes]
+        ranking = []
+        for place in range(len(codes) - 1):
+            label = _place(place, len(codes))
+            pick = ask(f"  {label} [{'/'.join(left)}]", left)
+            ranking.append(int(pick))
+            left.remove(pick)
+        ranking.append(int(left[0]))
+        say(f"  Least preferred: {left[0]}")
+        answers["ranking"] = ranking
+    return answers
+
+
+def _place(i: int, n: int) -> str:
+    return "Most preferred" if i == 0 else f"Preferred next ({i + 1} of {n})"
+
+
+def construct_scores(answers: Mapping[str, Any], code: int) -> dict[str, float]:
+    """Mean per construct for one algorithm, negative items reversed (scale + 1 − answer)."""
+    given = answers.get("likert", {}).get(str(code))
+    if not given:
+        return {}
+    scale = answers["scale"]
+    per: dict[str, list[float]] = {}
+    for item, value in zip(answers["items"], given, strict=True):
+        score = scale + 1 - value if item["negative"] else value
+        per.setdefault(item["construct"], []).append(float(score))
+    return {k: float(np.mean(v)) for k, v in per.items()}
+
+
+def rank_score(answers: Mapping[str, Any], code: int) -> int | None:
+    """The paper's ranking score: n for the most preferred algorithm, 1 for the least."""
+    ranking = answers.get("ranking")
+    if not ranking or code not in ranking:
+        return None
+    return len(ranking) - ranking.index(code)

@@ -1,0 +1,1 @@
+"""Study plans shipped with qlap (`qlap study driving_nonexpert`)."""

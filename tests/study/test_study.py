@@ -1,0 +1,169 @@
+"""`qlap study`: counterbalancing, a two-block plan end to end from scripts, the report."""
+
+import json
+
+import pytest
+import yaml
+from study_helpers import short_scenario, write_script
+from typer.testing import CliRunner
+
+from qlap_cli.cli import app
+from qlap_study.study.counterbalance import assign, balanced_latin_square, participant_number
+from qlap_study.study.plan import load_plan
+
+runner = CliRunner()
+
+
+def test_balanced_latin_squares_are_williams_designs():
+    assert balanced_latin_square(2) == [[0, 1], [1, 0]]
+    assert balanced_latin_square(4) == [[0, 1, 3, 2], [1, 2, 0, 3], [2, 3, 1, 0], [3, 0, 2, 1]]
+    # Odd n: the n rows and their mirrors; for 3 conditions that is every order once.
+    rows = balanced_latin_square(3)
+    assert rows == [[0, 1, 2], [1, 2, 0], [2, 0, 1], [2, 1, 0], [0, 2, 1], [1, 0, 2]]
+    for n in (2, 3, 4, 5, 6):
+        square = balanced_latin_square(n)
+        follows = {}
+        for row in square:
+            assert sorted(row) == list(range(n))
+            for a, b in zip(row, row[1:], strict=False):
+                follows[(a, b)] = follows.get((a, b), 0) + 1
+        assert len(set(follows.values())) == 1 and len(follows) == n * (n - 1)
+
+
+def test_rotate_pairs_every_condition_with_every_scenario():
+    pairs = [(a.condition, a.scenario) for p in range(1, 19) for a in assign(3, p)]
+    assert {pair: pairs.count(pair) for pair in set(pairs)} == {
+        (c, s): 6 for c in range(3) for s in range(3)
+    }
+    assert [(a.block, a.condition, a.scenario) for a in assign(3, 7)] == [
+        (1, 0, 1),
+        (2, 1, 2),
+        (3, 2, 0),
+    ]
+    assert [a.scenario for a in assign(3, 7, "fixed")] == [0, 1, 2]
+
+
+@pytest.mark.parametrize(
+    ("text", "number"), [("P07", 7), ("12", 12), ("pilot-3", 3), ("s_041", 41)]
+)
+def test_the_participant_number_comes_from_the_id(text, number):
+    assert participant_number(text) == number
+
+
+def plan_file(tmp_path, **changes):
+    scenario = short_scenario(tmp_path, steps=60)
+    raw = {
+        "name": "two_blocks",
+        "conditions": ["phri", "quicklap"],
+        "scenarios": [scenario.name, scenario.name],
+        "questionnaire": {
+            "items": [
+                {"construct": "understandability", "text": "The robot understood me."},
+                {"construct": "ease_of_use", "text": "I kept correcting it.", "negative": True},
+            ]
+        },
+        **changes,
+    }
+    path = tmp_path / "plan.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return path
+
+
+def scripts(tmp_path):
+    folder = tmp_path / "scripts"
+    folder.mkdir()
+    for block, words in (("block-1", "Avoid the cone."), ("block-2", "Steer clear of the cone.")):
+        write_script(folder / f"{block}.jsonl", [(20, 25), (40, 45)], [(20, words), (41, words)])
+    return folder
+
+
+def study(plan, participant, folder, out, answers):
+    return runner.invoke(
+        app,
+        ["study", str(plan), "--participant", participant, "--input", f"script:{folder}",
+         "--headless", "--out", str(out)],
+        input="".join(f"{a}\n" for a in answers),
+    )  # fmt: skip
+
+
+def test_a_two_block_plan_runs_end_to_end_and_reports(tmp_path):
+    plan, folder, out = plan_file(tmp_path), scripts(tmp_path), tmp_path / "out"
+    # Likert answers for algorithm 1, notes, algorithm 2, notes, then the most preferred.
+    first = study(plan, "P01", folder, out, ["5", "3", "jerky", "6", "2", "", "2"])
+    assert first.exit_code == 0, first.output
+    assert "phri" not in first.stdout and "quicklap" not in first.stdout  # names stay hidden
+    second = study(plan, "P02", folder, out, ["4", "4", "", "7", "1", "", "1"])
+    assert second.exit_code == 0, second.output
+    p1 = json.loads((out / "P01" / "participant.json").read_text())
+    p2 = json.loads((out / "P02" / "participant.json").read_text())
+    assert [b["method"] for b in p1["blocks"]] == ["phri", "quicklap"]
+    assert [b["method"] for b in p2["blocks"]] == ["quicklap", "phri"]
+    for who, methods in (("P01", ["phri", "quicklap"]), ("P02", ["quicklap", "phri"])):
+        for block, method in enumerate(methods, start=1):
+            data = json.loads((out / who / f"block-{block}" / "session.json").read_text())
+            assert data["method"] == method and data["label"] == f"Algorithm {block}"
+            assert len(data["weights_per_update"]) == 2
+            assert data["study"]["participant"] == who and data["study"]["code"] == block
+    answers = json.loads((out / "P01" / "questionnaire.json").read_text())
+    assert answers["likert"] == {"1": [5, 3], "2": [6, 2]} and answers["ranking"] == [2, 1]
+    assert answers["notes"] == {"1": "jerky", "2": ""}
+
+    report = runner.invoke(app, ["study", "report", str(out), "--json"])
+    assert report.exit_code == 0, report.output
+    summary = json.loads(report.stdout)
+    rows = {r["method"]: r for r in summary["per_method"]}
+    # phri: understandability 5 and 7; ease of use reversed: 8 - 3 = 5 and 8 - 1 = 7.
+    assert rows["phri"]["constructs"]["understandability"] == {"mean": 6.0, "sem": 1.0, "n": 2}
+    assert rows["phri"]["constructs"]["ease_of_use"] == {"mean": 6.0, "sem": 1.0, "n": 2}
+    assert rows["quicklap"]["rank"] == {"mean": 2.0, "sem": 0.0, "n": 2}
+    assert rows["phri"]["rank"]["mean"] == 1.0 and rows["phri"]["replay_regret"] is None
+    assert (out / "study.png").stat().st_size > 10_000 and (out / "study_summary.json").is_file()
+
+
+def test_a_rerun_resumes_and_only_asks_what_is_missing(tmp_path):
+    plan, folder, out = plan_file(tmp_path), scripts(tmp_path), tmp_path / "out"
+    interrupted = study(plan, "P01", folder, out, ["5"])
+    assert interrupted.exit_code == 1
+    assert interrupted.stderr.startswith("error: the questionnaire was not finished;")
+    again = study(plan, "P01", folder, out, ["5", "3", "", "6", "2", "", "1"])
+    assert again.exit_code == 0, again.output
+    assert again.stdout.count("already done, skipped") == 2
+
+
+@pytest.mark.parametrize(
+    ("changes", "message"),
+    [
+        ({"conditions": ["phri"]}, "conditions: list two or more different learning rules"),
+        ({"conditions": ["phri", "quick"]}, "conditions[1]: unknown rule 'quick'"),
+        ({"scenarios": ["driving/c"]}, "scenarios: give one scenario per condition (2)"),
+        ({"pairing": "random"}, "pairing: is 'random'; choose one of rotate, fixed"),
+        ({"blocks": 3}, "blocks: unknown key"),
+    ],
+)
+def test_a_bad_plan_is_one_line(tmp_path, changes, message):
+    plan = plan_file(tmp_path, **changes)
+    result = runner.invoke(app, ["study", str(plan), "--participant", "P1", "--headless"])
+    assert result.exit_code == 1
+    assert result.stderr.startswith(f"error: {plan}: {message}"), result.stderr
+    assert result.stderr.count("\n") == 1
+
+
+def test_missing_scripts_and_a_bad_participant_id_are_one_line(tmp_path):
+    plan, out = plan_file(tmp_path), tmp_path / "out"
+    (tmp_path / "empty").mkdir()
+    result = study(plan, "P01", tmp_path / "empty", out, [])
+    assert result.stderr.startswith(
+        f"error: --input script:{tmp_path / 'empty'}: has no block-1.jsonl, block-2.jsonl"
+    )
+    result = study(plan, "Anna", tmp_path / "empty", out, [])
+    assert result.stderr.startswith("error: --participant Anna: end the ID in the participant's")
+
+
+def test_the_shipped_nonexpert_plan_mirrors_the_paper():
+    plan = load_plan("driving_nonexpert")
+    assert plan.conditions == ("phri", "language-only", "quicklap")
+    assert [p.stem for p in plan.scenarios] == ["cp", "cpc3", "cpc4"]
+    assert plan.familiarisation.scenario.stem == "c" and plan.speech and plan.input == "joystick"
+    assert plan.questionnaire.scale == 7 and len(plan.questionnaire.items) == 8
+    assert sum(i.negative for i in plan.questionnaire.items) == 3
+    assert plan.stages == ("demonstration", "observation")

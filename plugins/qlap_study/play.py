@@ -173,7 +173,7 @@ def run_block(
     if options.speech:
         from qlap_study.speech import PushToTalk
 
-        speech = PushToTalk.open(backend, out, log)
+        speech = PushToTalk.open(backend, out)
     own_window = window is None and not options.headless
     if own_window:
         from qlap_study.window import Window
@@ -237,7 +237,7 @@ def watch(window: Any, scn: Any, domain: Any, weights: Any, title: str) -> None:
     def never(correction: Any, theta: np.ndarray) -> np.ndarray:
         raise AssertionError("a spectator never corrects")
 
-    window.prepare(scn, title)
+    window.prepare(scn, title, watching=True)
     window.start(scn, domain)
     run_episode(
         domain,

@@ -9,8 +9,10 @@ description: >-
   corrects the car with the wheel while speaking, then watches what it learned; a closing
   questionnaire (Bajcsy et al.'s constructs on a 7-point scale, from the paper's Table of
   questionnaire items) and a forced-choice ranking by algorithm code.
-# A wheel and pedals are a pygame joystick; see `qlap play --help` for --joystick-axes.
+# A wheel and pedals are a pygame joystick. The axes of a Logitech wheel on Linux; check
+# yours with `qlap play driving/c --input joystick` and change them here if they differ.
 input: joystick
+joystick_axes: "right=0,gas=2p,brake=3p"
 speech: true
 backend: openai
 grace: 0.5

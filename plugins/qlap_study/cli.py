@@ -54,6 +54,15 @@ WordsWaitOpt = Annotated[
     ),
 ]
 
+JoystickAxesOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--joystick-axes",
+        help="Joystick axes as NAME=[-]INDEX[p]: default right=0,forward=-1 (a gamepad); "
+        "a wheel with pedals: right=0,gas=2p,brake=3p (p: a pedal, released at +1).",
+    ),
+]
+
 
 @user_errors
 def play_command(
@@ -72,6 +81,13 @@ def play_command(
     speech: SpeechOpt = False,
     grace: GraceOpt = 0.5,
     words_wait: WordsWaitOpt = 3.0,
+    joystick_axes: JoystickAxesOpt = None,
+    speed: Annotated[
+        float,
+        typer.Option(
+            "--speed", min=0.05, help="Simulated seconds per second: 1 real time, 0.5 slow motion."
+        ),
+    ] = 1.0,
     seed: Annotated[
         int | None, typer.Option("--seed", min=0, help="World seed (default: scenario's).")
     ] = None,
@@ -97,6 +113,8 @@ def play_command(
         speech=speech,
         grace_s=grace,
         words_wait_s=words_wait,
+        speed=speed,
+        joystick_axes=joystick_axes,
     )
     out_dir = play.session_folder(out, scn.name, upd.name)
     data = play.run_block(scn, upd, lm, options, out_dir, seed=seed, label=upd.name)

@@ -64,7 +64,7 @@ class DrivingControls:
     def control(self, axes: Axes, world: Any) -> np.ndarray:
         v = float(world.ego.v)
         acc = axes.forward * self.bound if axes.forward else self.friction * v * abs(v)
-        return np.array([acc, -axes.right * self.steer_rate])
+        return np.array([acc, 0.0 - axes.right * self.steer_rate])
 
 
 class ArmControls:

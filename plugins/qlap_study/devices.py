@@ -88,7 +88,9 @@ def parse_axes(text: str) -> dict[str, AxisSource]:
                 f"--joystick-axes {text!r}: {item!r} should be NAME=[-]INDEX[p] with NAME one "
                 f"of {', '.join(AXIS_NAMES)}, e.g. right=0,gas=2p,brake=3p"
             )
-        out[name.strip()] = AxisSource(abs(int(digits)), -1.0 if digits.startswith("-") else 1.0, pedal)
+        out[name.strip()] = AxisSource(
+            abs(int(digits)), -1.0 if digits.startswith("-") else 1.0, pedal
+        )
     if "forward" in out and ({"gas", "brake"} & set(out)):
         raise QlapError(f"--joystick-axes {text!r}: give forward, or gas and brake, not both")
     return out

@@ -124,6 +124,8 @@ class Options:
     speech: bool = False
     grace_s: float = 0.5
     words_wait_s: float = 3.0
+    speed: float = 1.0
+    joystick_axes: str | None = None
 
 
 def session_folder(out: str | None, scenario: str, method: str) -> Path:
@@ -178,7 +180,7 @@ def run_block(
     if own_window:
         from qlap_study.window import Window
 
-        window = Window(title=f"qlap play · {scn.title or scn.name}")
+        window = Window(title=f"qlap play · {scn.title or scn.name}", speed=options.speed)
     try:
         if window is not None:
             window.prepare(scn, label)
@@ -216,7 +218,7 @@ def _person(
     from qlap_study.persons import LivePerson
 
     controls = control_map(scn.domain, dom)
-    device = open_device(spec.kind, dom, window)
+    device = open_device(spec.kind, dom, window, options.joystick_axes)
     return LivePerson(
         device,
         controls,

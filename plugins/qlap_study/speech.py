@@ -67,9 +67,7 @@ class Spoken:
 class PushToTalk:
     """Records between :meth:`press` and :meth:`release`; ``release`` returns the words."""
 
-    def __init__(
-        self, microphone: Any, transcribe: Callable[[Path], str], folder: Path
-    ) -> None:
+    def __init__(self, microphone: Any, transcribe: Callable[[Path], str], folder: Path) -> None:
         self.microphone = microphone
         self.transcribe = transcribe
         self.folder = folder

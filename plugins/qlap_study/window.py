@@ -39,7 +39,8 @@ HELP = "Arrows/WASD: take over · Enter: type words · Esc: end"
 
 
 class Window:
-    def __init__(self, title: str, size: tuple[int, int] = SIZE) -> None:
+    def __init__(self, title: str, size: tuple[int, int] = SIZE, speed: float = 1.0) -> None:
+        self.speed = speed  # simulated seconds per wall second (1: real time)
         os.environ.setdefault("PYGAME_HIDE_SUPPORT_PROMPT", "1")
         try:
             import pygame
@@ -126,13 +127,13 @@ class Window:
             self.pump()
             return
         self.draw()
-        target = self._next + self.dt
+        target = self._next + self.dt / self.speed
         while time.monotonic() < target and not self.fast_forward:
             self.pump()
             time.sleep(0.003)
         now = time.monotonic()
         # Never catch up after a pause or a slow step: the robot just goes on from now.
-        self._next = target if now - target < self.dt else now
+        self._next = target if now - target < self.dt / self.speed else now
         if self._last_tick is not None:
             # Simulated over wall time per step, smoothed; steps after a pause do not count.
             self._pace = 0.9 * self._pace + 0.1 * self.dt / max(now - self._last_tick, 1e-6)
@@ -196,7 +197,8 @@ class Window:
 
     def pump(self) -> None:
         pg = self.pg
-        for event in pg.event.get():
+        # One event at a time: Enter opens the text box, and the keys after it belong to it.
+        while (event := pg.event.poll()).type != pg.NOEVENT:
             if event.type == pg.QUIT:
                 self._end()
             elif event.type == pg.KEYDOWN:
@@ -311,7 +313,9 @@ class Window:
         self._text(self.label, (x0, 50), "mid", DIM)
         if self.moment is not None:
             t = self.moment.step * self.dt
-            clock = f"step {self.moment.step}/{self.steps} · {t:.1f} s · ×{self._pace:.2f} real time"
+            clock = (
+                f"step {self.moment.step}/{self.steps} · {t:.1f} s · ×{self._pace:.2f} real time"
+            )
             self._text(clock, (x0, 76), "small", DIM)
         colour, words = STATUS[status]
         if self._transient:
@@ -378,8 +382,9 @@ class Window:
             self._text("no feature attended", (x0, y), "small")
             y += 24
         for n in attended:
-            line = (f"{n.replace('_', ' ')}: attended {interp['gate'][n]:.2f} · "
-                    f"confidence {interp['confidence'][n]:.2f} · μ {interp['mu'][n]:+.2f}")  # fmt: skip
+            gate, conf, mu = (interp[k][n] for k in ("gate", "confidence", "mu"))
+            name = n.replace("_", " ")
+            line = f"{name}: attended {gate:.2f} · confidence {conf:.2f} · μ {mu:+.2f}"
             self._text(line, (x0, y), "small")
             y += 22
         return y

@@ -19,6 +19,7 @@ from qlap_cli.cli.common import (
     make_console,
     user_errors,
 )
+from qlap_study.cli import JoystickAxesOpt
 
 
 @user_errors
@@ -46,6 +47,7 @@ def study_run_command(
     headless: Annotated[
         bool, typer.Option("--headless", help="No window (scripted input only).")
     ] = False,
+    joystick_axes: JoystickAxesOpt = None,
     speech: Annotated[
         bool | None,
         typer.Option("--speech/--no-speech", help="Override the plan's push-to-talk setting."),
@@ -75,6 +77,7 @@ def study_run_command(
         speech=talk and spec.live,
         grace_s=plan.grace,
         words_wait_s=plan.words_wait,
+        joystick_axes=joystick_axes or plan.joystick_axes,
     )
     rules = [assemble.updater(m) for m in plan.conditions]
     lm = None

@@ -19,6 +19,7 @@ TOP_KEYS = (
     "title",
     "description",
     "input",
+    "joystick_axes",
     "speech",
     "backend",
     "grace",
@@ -75,6 +76,7 @@ class StudyPlan:
     title: str
     description: str
     input: str | None
+    joystick_axes: str | None
     speech: bool
     backend: str | None
     grace: float
@@ -153,6 +155,9 @@ def load_plan(spec: str | Path) -> StudyPlan:
         title=r.string(top.get("title", top.get("name")), "title"),
         description=r.string(top.get("description", ""), "description"),
         input=None if top.get("input") is None else r.string(top["input"], "input"),
+        joystick_axes=None
+        if top.get("joystick_axes") is None
+        else r.string(top["joystick_axes"], "joystick_axes"),
         speech=r.boolean(top.get("speech", False), "speech"),
         backend=None if top.get("backend") is None else r.string(top["backend"], "backend"),
         grace=r.number(top.get("grace", 0.5), "grace", minimum=0.0),

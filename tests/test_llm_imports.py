@@ -1,6 +1,6 @@
-"""litellm is imported only when a network backend is used (it takes seconds), and a missing
-litellm is a one-line fix. Each check runs in a fresh interpreter, so no other test's imports
-can hide an eager one."""
+"""litellm is imported only when a network backend is used (it takes seconds), pygame and
+the play window only when a session runs, and a missing litellm is a one-line fix. Each
+check runs in a fresh interpreter, so no other test's imports can hide an eager one."""
 
 import json
 import subprocess
@@ -16,7 +16,9 @@ from typer.testing import CliRunner
 from qlap_cli.cli import app
 result = CliRunner().invoke(app, json.loads(sys.argv[1]))
 print(json.dumps({"exit": result.exit_code, "stderr": result.stderr,
-                  "heavy": sorted(m for m in ("litellm", "openai", "qlap_litellm.backend")
+                  "heavy": sorted(m for m in ("litellm", "openai", "qlap_litellm.backend",
+                                              "pygame", "sounddevice", "qlap_study.window",
+                                              "qlap_study.play", "highway_env")
                                   if m in sys.modules)}))
 """
 
@@ -37,12 +39,14 @@ def invoke_fresh(*args, block_litellm=False):
     "args",
     [
         ["--help"],
+        ["play", "--help"],
+        ["study", "--help"],
         ["plugins", "--json"],
         ["keys", "path"],
         ["parse", "Steer clear of the cone.", "-s", "driving/c", "--backend", "mock", "--json"],
     ],
 )
-def test_commands_without_a_network_backend_never_import_litellm(args):
+def test_commands_without_a_network_backend_or_a_window_import_neither(args):
     outcome = invoke_fresh(*args)
     assert outcome["exit"] == 0, outcome["stderr"]
     assert outcome["heavy"] == []

@@ -132,10 +132,13 @@ def compare_command(
 
 @user_errors
 def report_command(
-    directory: Annotated[str, typer.Argument(help="The --out directory of a sweep.")],
+    directory: Annotated[
+        str, typer.Argument(help="The --out directory of a sweep, or of run/session folders.")
+    ],
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
-    """Re-print a sweep's tables and redraw its figures from results.csv (finished or not)."""
+    """Re-print a sweep's tables and redraw its figures from results.csv (finished or not);
+    for folders of `qlap run --out` or `qlap play --out` results, their tables over them."""
     from pathlib import Path
 
     from qlap_cli.sweep import report

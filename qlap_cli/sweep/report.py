@@ -2,13 +2,14 @@
 
 from __future__ import annotations
 
+import json
 from pathlib import Path
 from typing import Any
 
 from qlap_cli import outputs
 from qlap_cli.errors import QlapError
 from qlap_cli.sweep import figures, summary
-from qlap_cli.sweep.results import RESULTS, read_results
+from qlap_cli.sweep.results import RESULTS, read_results, result_columns
 
 
 def _cell(entry: dict[str, Any] | None) -> str:
@@ -59,11 +60,39 @@ def write_all(rows: list[dict[str, Any]], out_dir: Path, console) -> dict[str, A
     return data
 
 
+#: Folders of single episodes that ``qlap report`` also reads: ``qlap run --out`` writes
+#: ``result.json``, ``qlap play --out`` writes ``session.json``; both hold the run contract.
+RUN_FILES = ("result.json", "session.json")
+
+
 def rows_from(out_dir: Path) -> list[dict[str, Any]]:
+    """A sweep's rows from ``results.csv``, else one row per run or session folder in or
+    under ``out_dir`` (their ``utterance`` is the folder, when the words were a person's)."""
     path = out_dir / RESULTS
-    if not path.is_file():
-        raise QlapError(f"{out_dir}: has no {RESULTS}; pass the --out directory of a sweep")
-    rows = read_results(path)
-    if not rows:
-        raise QlapError(f"{path}: has no result rows yet")
-    return rows
+    if path.is_file():
+        rows = read_results(path)
+        if not rows:
+            raise QlapError(f"{path}: has no result rows yet")
+        return rows
+    runs = sorted(p for name in RUN_FILES for p in out_dir.rglob(name))
+    if not runs:
+        raise QlapError(
+            f"{out_dir}: has no {RESULTS}, {' or '.join(RUN_FILES)}; pass the --out directory "
+            "of a sweep, a run or a session"
+        )
+    return [_run_row(p, out_dir) for p in runs]
+
+
+def _run_row(path: Path, root: Path) -> dict[str, Any]:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+        label = data["utterance"] or f"session {path.parent.relative_to(root).as_posix()}"
+        return {
+            "scenario": data["scenario"],
+            "method": data["method"],
+            "utterance": label,
+            "seed": data["seed"],
+            **result_columns(data, data["wall_s"]),
+        }
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError, KeyError, TypeError) as err:
+        raise QlapError(f"{path}: is not a qlap result ({type(err).__name__}: {err})") from None

@@ -16,6 +16,22 @@ KEY_COLUMNS = ("scenario", "method", "utterance", "seed")
 TEXT_COLUMNS = (*KEY_COLUMNS, "status", "error", "fallback_reasons", "fingerprint")
 
 
+def result_columns(data: dict[str, Any], wall_s: float) -> dict[str, Any]:
+    """The result columns of one finished episode, from its run result contract."""
+    return {
+        "status": "ok",
+        "error": "",
+        "nmse": data["nmse"],
+        "nmse_mean": data["nmse_mean"],
+        **{f"nmse_after_{i + 1}": x for i, x in enumerate(data["nmse_per_update"])},
+        "regret": data.get("regret", ""),
+        "fallbacks": len(data["fallbacks"]),
+        "fallback_reasons": " | ".join(f["reason"] for f in data["fallbacks"]),
+        "wall_s": wall_s,
+        **{f"w_{k}": v for k, v in data["final_weights"].items()},
+    }
+
+
 def row_key(row: dict[str, Any]) -> tuple[str, ...]:
     return tuple(str(row[k]) for k in KEY_COLUMNS)
 

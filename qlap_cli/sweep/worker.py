@@ -10,6 +10,7 @@ from functools import cache
 from typing import Any
 
 from qlap_cli.sweep.plan import Job, SweepSettings
+from qlap_cli.sweep.results import result_columns
 
 
 @cache
@@ -54,19 +55,7 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
         result = runner.run(scn, dom, upd, lm, utterance=job.utterance, seed=job.seed)
         if settings.regret:
             runner.with_regret(result, _oracle(job.scenario_path, job.seed))
-        data = result.as_dict()
-        base = {
-            "status": "ok",
-            "error": "",
-            "nmse": data["nmse"],
-            "nmse_mean": data["nmse_mean"],
-            **{f"nmse_after_{i + 1}": x for i, x in enumerate(data["nmse_per_update"])},
-            "regret": data.get("regret", ""),
-            "fallbacks": len(data["fallbacks"]),
-            "fallback_reasons": " | ".join(f["reason"] for f in data["fallbacks"]),
-            "wall_s": round(time.perf_counter() - started, 4),
-            **{f"w_{k}": v for k, v in data["final_weights"].items()},
-        }
+        base = result_columns(result.as_dict(), round(time.perf_counter() - started, 4))
     except Exception as err:  # noqa: BLE001 - a sweep records any episode failure and goes on
         message = " ".join(f"{type(err).__name__}: {err}".split())
         base = {

@@ -169,3 +169,18 @@ def test_replay_of_a_folder_without_a_session_is_one_line(tmp_path):
     assert result.stderr == (
         f"error: {tmp_path}: has no session.json; pass a folder written by qlap play --out\n"
     )
+
+
+def test_qlap_report_reads_session_folders(session, tmp_path):
+    out, data = session
+    result = runner.invoke(app, ["report", str(out.parent), "--json"])
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert summary["episodes"] == 1 and summary["utterances"] == ["session session"]
+    (cell,) = summary["by_scenario"]
+    assert (cell["method"], cell["nmse"]) == ("quicklap", data["nmse"])
+    curve = summary["convergence"][0]["curve"]
+    assert [p["nmse"] for p in curve] == data["nmse_per_update"]
+    empty = runner.invoke(app, ["report", str(tmp_path)])
+    assert empty.exit_code == 1
+    assert "has no results.csv, result.json or session.json" in empty.stderr

@@ -10,6 +10,7 @@ afterwards without catching up.
 
 from __future__ import annotations
 
+import math
 import os
 import time
 from collections.abc import Callable
@@ -71,6 +72,8 @@ class Window:
         self._next = 0.0
         self._last_tick: float | None = None
         self._pace = 1.0
+        self._draw_s = 0.0
+        self._draw_every = 1
 
     # -- lifecycle -----------------------------------------------------------------------
 
@@ -94,6 +97,7 @@ class Window:
         from qlap_study.controls import step_seconds
         from qlap_study.scenes import scene_for
 
+        self._close_scene()
         self.scene = scene_for(scn.domain, domain, scn)
         self.dt = step_seconds(scn.domain, domain) or 0.1
         self.steps = scn.episode.steps
@@ -101,10 +105,18 @@ class Window:
         self.held.clear()
         self._clock_restart()
         self._pace = 1.0
+        self._draw_s, self._draw_every = 0.0, 1
 
     def close(self) -> None:
+        self._close_scene()
         self.pg.display.quit()
         self.pg.quit()
+
+    def _close_scene(self) -> None:
+        close = getattr(self.scene, "close", None)
+        if close is not None:
+            close()
+        self.scene = None
 
     def joystick(self) -> Any | None:
         pg = self.pg
@@ -126,14 +138,21 @@ class Window:
                 self.draw()
             self.pump()
             return
-        self.draw()
-        target = self._next + self.dt / self.speed
+        tick = self.dt / self.speed
+        # A scene that takes longer to draw than a step lasts (a software-rendered arm) is
+        # drawn every few steps, so that the robot still moves in real time.
+        if moment.step % self._draw_every == 0:
+            started = time.monotonic()
+            self.draw()
+            self._draw_s = 0.8 * self._draw_s + 0.2 * (time.monotonic() - started)
+            self._draw_every = min(10, max(1, math.ceil(self._draw_s / (0.8 * tick))))
+        target = self._next + tick
         while time.monotonic() < target and not self.fast_forward:
             self.pump()
             time.sleep(0.003)
         now = time.monotonic()
         # Never catch up after a pause or a slow step: the robot just goes on from now.
-        self._next = target if now - target < self.dt / self.speed else now
+        self._next = target if now - target < tick else now
         if self._last_tick is not None:
             # Simulated over wall time per step, smoothed; steps after a pause do not count.
             self._pace = 0.9 * self._pace + 0.1 * self.dt / max(now - self._last_tick, 1e-6)

@@ -17,6 +17,7 @@ from collections.abc import Callable
 from typing import Any
 
 from qlap_cli.errors import MissingExtraError
+from qlap_study.devices import KEY_DIRECTIONS
 
 SIZE = (1280, 720)
 SCENE_WIDTH = 720
@@ -89,6 +90,7 @@ class Window:
         self.heard = ""
         self.moment = None
         self.mode = "watch" if watching else None
+        self.quit_requested = self.fast_forward = False
         self.on_words = None
         self.on_talk = None
         self.device_talking = None
@@ -177,20 +179,18 @@ class Window:
 
     def announce(self, title: str, text: str) -> None:
         """A message over the window until the person presses Enter."""
-        if self.fast_forward and self.quit_requested:
-            return
         self._modal(lambda: self._overlay(title, text, "Press Enter to begin"), lambda: False,
                     enter_ends=True)  # fmt: skip
         self._clock_restart()
 
     def wait_for_words(self, seconds: float, number: int) -> None:
         """After correction ``number``: wait up to ``seconds`` for words (typing stops the
-        countdown); Esc or the arrow keys skip."""
+        countdown); Esc or a drive key skips."""
         self._words_arrived = False
         until = time.monotonic() + seconds
 
         def done() -> bool:
-            if self._words_arrived or self.quit_requested or self.held:
+            if self._words_arrived or self.quit_requested or self._driving():
                 return True
             return self._typing is None and not self._talking and time.monotonic() > until
 
@@ -262,6 +262,9 @@ class Window:
             self._talk(True)
         else:
             self.held.setdefault(name, time.monotonic())
+
+    def _driving(self) -> bool:
+        return any(name in KEY_DIRECTIONS for name in self.held)
 
     def _type(self) -> None:
         """Typing stops the world until Enter (send) or Esc (cancel)."""

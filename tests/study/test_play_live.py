@@ -246,6 +246,10 @@ def test_the_window_draws_the_state_it_shows(tmp_path, dummy_display):
         # The ego's green and the counterfactual's red are on the road; the status is green.
         assert (pixels == (50, 200, 0)).all(axis=2).any()
         assert (pixels[740:1260, 100:144] == (40, 140, 60)).all(axis=2).mean() > 0.5
+        # While the language model thinks, the status says so in amber.
+        window.thinking("Steer clear of the cone.")
+        pixels = pygame.surfarray.array3d(window.screen)
+        assert (pixels[740:1260, 100:144] == (190, 130, 20)).all(axis=2).mean() > 0.5
     finally:
         window.close()
 

@@ -68,6 +68,8 @@ class Window:
         self._words_arrived = False
         self._transient: str | None = None
         self.scene: Any = None
+        self.scn: Any = None  # no session yet: the window shows only messages
+        self.mode: str | None = None
         self.moment: Any = None
         self.dt = 0.1
         self._next = 0.0
@@ -294,21 +296,23 @@ class Window:
 
     # -- drawing -------------------------------------------------------------------------
 
-    def draw(self, status: str | None = None, detail: str = "") -> None:
+    def draw(self, status: str | None = None, detail: str = "", *, flip: bool = True) -> None:
         pg = self.pg
         screen = self.screen
         screen.fill(BG)
         panel = screen.subsurface((0, 0, SCENE_WIDTH, screen.get_height()))
         if self.scene is not None and self.moment is not None:
             self.scene.paint(panel, self.moment.world, self.moment.robot_world)
-        self._panel(self._status(status), detail)
+        if self.scn is not None:
+            self._panel(self._status(status), detail)
         if status == "thinking":
             band = pg.Surface((SCENE_WIDTH, 70), pg.SRCALPHA)
             band.fill((190, 130, 20, 200))
             screen.blit(band, (0, 20))
             self._text("Thinking…", (20, 32), "big")
             self._text("the robot is reading your correction and words", (180, 38), "mid")
-        pg.display.flip()
+        if flip:
+            pg.display.flip()
 
     def _status(self, status: str | None) -> str:
         if status is not None:
@@ -350,6 +354,10 @@ class Window:
         self._text(words, (x0 + 12, 112), "mid")
         if detail:
             self._text(detail, (x0 + 12, 150), "small", DIM)
+        if self.mode == "watch":
+            # Watching shows the behaviour, never the weights behind it (the study's target).
+            self._text("Nothing to do: watch the robot. Enter skips ahead.", (x0, 176), "mid")
+            return
         y = self._bars(x0, 176, width)
         y = self._understood(x0, y + 12, width)
         self._words_box(x0, width)
@@ -425,11 +433,16 @@ class Window:
             if self.on_talk is not None:
                 hint += " · hold Space: talk"
             self._text(hint, (x0 + 10, top + 12), "small", DIM)
-        help_line = HELP if self.on_talk is None else HELP.replace("Esc", "Space: talk · Esc")
+        if self.on_words is None:
+            help_line = "A script drives the person's part · Esc: end"
+        elif self.on_talk is None:
+            help_line = HELP
+        else:
+            help_line = HELP.replace("Esc", "Space: talk · Esc")
         self._text(help_line, (x0, top + 56), "small", DIM)
 
     def _overlay(self, title: str, text: str, footer: str) -> None:
-        self.draw()
+        self.draw(flip=False)  # one flip per frame, or the message flickers
         pg = self.pg
         shade = pg.Surface(self.screen.get_size(), pg.SRCALPHA)
         shade.fill((0, 0, 0, 200))

@@ -2,37 +2,57 @@
 
 from __future__ import annotations
 
-from importlib.resources import files
+import os
 from pathlib import Path
 from typing import Any
 
 from qlap_cli import plugins
 from qlap_cli.backends import LanguageBackend
+from qlap_cli.boundary import CheckedDomain, crash
 from qlap_cli.errors import PluginError, QlapError
-from qlap_cli.scenario import Scenario, load_scenario
+from qlap_cli.scenario import RuleCatalog, Scenario, load_scenario
 from qlap_cli.updaters import Updater
+
+#: The scenario ``parse`` and ``run`` use when given none (``QLAP_DEFAULT_SCENARIO`` overrides).
+DEFAULT_SCENARIO = "driving/c"
 
 
 def resolve_scenario_path(spec: str | Path) -> Path:
-    """A scenario path as given, or a built-in one by short name (``driving/c``)."""
+    """A scenario path as given, or a registered one by short name (``driving/c``)."""
     path = Path(spec)
     if path.exists():
         return path
     name = str(spec).removesuffix(".yaml")
-    builtin = files("qlap_scenarios") / f"{name}.yaml"
-    if builtin.is_file():
-        return Path(str(builtin))
+    registry = plugins.scenarios()
+    if name in registry:
+        return registry.load(name)
     return path
 
 
-def builtin_scenarios() -> list[str]:
-    """Short names of the scenarios shipped with qlap (``driving/c``, ...), sorted."""
-    root = Path(str(files("qlap_scenarios")))
-    return sorted(p.relative_to(root).with_suffix("").as_posix() for p in root.rglob("*.yaml"))
+def registered_scenarios() -> list[str]:
+    """Short names of every registered scenario (qlap's and plugins'), sorted."""
+    return sorted(plugins.scenarios().names())
+
+
+def default_scenario() -> str:
+    return os.environ.get("QLAP_DEFAULT_SCENARIO") or DEFAULT_SCENARIO
+
+
+def default_scenarios() -> list[str]:
+    """What ``compare`` runs when given no scenario: every scenario the default scenario's
+    plugin registers for the default scenario's domain (qlap's four driving scenarios)."""
+    chosen = default_scenario()
+    registry = plugins.scenarios()
+    if chosen not in registry:
+        return [chosen]
+    owner = registry.get(chosen).plugin
+    domain = scenario(chosen).domain
+    return [e.name for e in registry if e.plugin == owner and scenario(e.name).domain == domain]
 
 
 def scenario(spec: str | Path) -> Scenario:
-    """Load a scenario and check its domain is installed and has every listed feature."""
+    """Load a scenario and check its domain is installed and has every listed feature, and its
+    ``learning:`` block against the installed rules."""
     registry = plugins.domains()
 
     def features_of(name: str) -> tuple[str, ...] | None:
@@ -41,18 +61,62 @@ def scenario(spec: str | Path) -> Scenario:
             raise ValueError(f"unknown domain '{name}'; choose from {choices}")
         return registry.get(name).meta.get("features")
 
-    return load_scenario(resolve_scenario_path(spec), domain_features=features_of)
+    return load_scenario(
+        resolve_scenario_path(spec), domain_features=features_of, rules=rule_catalog()
+    )
 
 
-def domain(scn: Scenario) -> Any:
-    """The scenario's simulation (imports the domain plugin's simulator on first use)."""
-    factory = plugins.domains().get(scn.domain).load()
+def rule_catalog() -> RuleCatalog:
+    """The installed rules' names and declared parameters; two rules declaring one parameter
+    differently is an error naming both."""
+    from qlap_cli.scenario import CONTAINERS, LearningParams
+
+    shared = {f for f in LearningParams.__dataclass_fields__ if f not in CONTAINERS}
+    params: dict[str, Any] = {}
+    owners: dict[str, str] = {}
+    registry = plugins.updaters()
+    for name in registry.names():
+        try:
+            rule = registry.load(name)
+        except QlapError:
+            continue  # a rule that does not load says so when it is used
+        for param in rule.params:
+            if param.name in shared or param.name in CONTAINERS:
+                raise PluginError(
+                    f"{plugins.label('register_updaters', name, fallback=name)} declares "
+                    f"parameter '{param.name}', which is a shared learning parameter; rename it"
+                )
+            if param.name in params and params[param.name] != param:
+                raise PluginError(
+                    f"rules '{owners[param.name]}' and '{name}' declare parameter "
+                    f"'{param.name}' differently; declare it the same way or rename one"
+                )
+            params.setdefault(param.name, param)
+            owners.setdefault(param.name, name)
+    return RuleCatalog(names=tuple(registry.names()), params=params, owners=owners)
+
+
+def domain(scn: Scenario) -> CheckedDomain:
+    """The scenario's simulation (imports the domain plugin's simulator on first use), checked
+    at the boundary (:class:`qlap_cli.boundary.CheckedDomain`)."""
+    registry = plugins.domains()
+    factory = registry.load(scn.domain)
+    label = plugins.label("register_domains", scn.domain, fallback=f"domain '{scn.domain}'")
     build = getattr(factory, "from_scenario", factory)
-    return build(scn)
+    try:
+        inner = build(scn)
+    except QlapError:
+        raise
+    except Exception as err:  # noqa: BLE001 - a plugin's crash becomes one line naming it
+        raise PluginError(
+            f"{label}: building it from {scn.path or 'the scenario'} raised {crash(err)}; "
+            "fix the domain's from_scenario()"
+        ) from err
+    return CheckedDomain(inner, scn.feature_names, label)
 
 
 def updater(name: str) -> Updater:
-    return plugins.updaters().get(name).load()
+    return plugins.updaters().load(name)
 
 
 def updater_option(name: str, flag: str) -> Updater:
@@ -67,23 +131,17 @@ def render(domain: Any, result: Any, path: Path) -> None:
     """Draw ``result`` with the domain's renderer, if it has one."""
     draw = getattr(domain, "render", None)
     if draw is None:
-        raise QlapError(f"--render: the {type(domain).__name__} domain cannot draw pictures")
+        kind = type(getattr(domain, "inner", domain)).__name__
+        raise QlapError(f"--render: the {kind} domain cannot draw pictures")
     draw(result, path)
 
 
-def method_list(text: str) -> list[Updater]:
+def method_list(text: str, flag: str = "--methods") -> list[Updater]:
     """``--methods phri,masked,quicklap`` as updaters, in order, each once."""
     names = [n.strip() for n in text.split(",") if n.strip()]
     if not names:
-        raise QlapError("--methods is empty; give a comma-separated list such as phri,quicklap")
-    registry = plugins.updaters()
-    out = []
-    for name in dict.fromkeys(names):
-        if name not in registry:
-            choices = ", ".join(registry.names())
-            raise QlapError(f"--methods: unknown updater '{name}'; choose from {choices}")
-        out.append(registry.get(name).load())
-    return out
+        raise QlapError(f"{flag} is empty; give a comma-separated list such as phri,quicklap")
+    return [updater_option(name, flag) for name in dict.fromkeys(names)]
 
 
 def backend(scn: Scenario | None, name: str | None = None, **settings: Any) -> LanguageBackend:
@@ -96,7 +154,7 @@ def backend(scn: Scenario | None, name: str | None = None, **settings: Any) -> L
     }
     merged.update({k: v for k, v in settings.items() if v is not None})
     try:
-        factory = plugins.backends().get(chosen).load()
+        factory = plugins.backends().load(chosen)
     except PluginError as err:
         if name is None and scn is not None:
             raise scn.error("llm.backend", str(err)) from None

@@ -1,7 +1,10 @@
 """The interface a domain plugin gives the generic episode loop (:mod:`qlap_cli.episode`).
 
 A domain owns a world: the robot (the "ego") plus everything else in it. The loop never looks
-inside a world or an ego state; it only hands them back to the domain.
+inside a world or an ego state; it only hands them back to the domain. Worlds and egos must be
+immutable values: the loop keeps old ones (the correction's states) and steps a copy of the
+robot beside the person. ``docs/domains.md`` is the guide; :mod:`qlap_cli.boundary` checks
+every answer.
 """
 
 from __future__ import annotations
@@ -18,9 +21,8 @@ class Domain(Protocol):
 
     ``role`` is ``"robot"`` for the learner's planner and ``"expert"`` for the simulated
     human's; a domain may keep separate planner state (caches, warm starts) per role.
+    ``render(result, path)`` is optional: it draws a :class:`qlap_cli.runner.RunResult`.
     """
-
-    feature_names: tuple[str, ...]
 
     def reset(self, seed: int) -> Any:
         """The initial world for ``seed`` (all randomness of the world comes from it)."""
@@ -41,7 +43,8 @@ class Domain(Protocol):
         """The ego alone one tick later (the counterfactual rollout beside the human)."""
 
     def features(self, world: Any) -> np.ndarray:
-        """Per-step feature vector the learner and the metrics see."""
+        """Per-step features the learner and the metrics see: one finite number per name in
+        ``scenario.feature_names``, in that order."""
 
     def describe(self, world: Any) -> Mapping[str, float]:
         """Scalar facts about the ego for the per-step trace (position, speed, heading, ...)."""

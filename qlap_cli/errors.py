@@ -25,7 +25,11 @@ class ScenarioError(QlapError):
 
 
 class PluginError(QlapError):
-    """A plugin registered something twice, or a name is not registered."""
+    """A plugin registered something malformed, or a name is not registered."""
+
+
+class ContractError(PluginError):
+    """A domain or a rule broke its contract mid-run (a NaN feature, a missing method, ...)."""
 
 
 class MissingExtraError(QlapError):

@@ -6,14 +6,18 @@ from typing import Any
 
 import numpy as np
 
+from qlap_cli.boundary import rule_delta
 from qlap_cli.interpretation import Interpretation
 from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import Scenario
 from qlap_cli.serialize import jsonable
 from qlap_cli.updaters import FULL, UpdateInputs, Updater
 
-#: Rules whose Δθ ``qlap parse`` shows, in this order (oracle needs no words, so it is left out).
-PARSE_METHODS = ("phri", "masked", "language-only", "quicklap", "quicklap-reference", "no-context")
+
+def default_methods(rules: list[Updater]) -> list[Updater]:
+    """The rules ``qlap parse`` shows unless told: every rule that uses the words or ΔΦ, but
+    not those that need a second, context-free reading (``no-context``): name them to see them."""
+    return [r for r in rules if (r.uses_language or r.uses_dphi) and r.context]
 
 
 def explain(
@@ -45,7 +49,7 @@ def explain(
             params=scn.learning,
             ground_truth=scn.ground_truth,
         )
-        delta[name] = dict(zip(names, map(float, upd.delta(inputs)), strict=True))
+        delta[name] = dict(zip(names, map(float, rule_delta(upd, inputs, names, 0)), strict=True))
     p = scn.learning
     w_phi, w_mu = rules.fusion_weights(
         with_context.gate,

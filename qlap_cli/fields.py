@@ -65,7 +65,13 @@ class FieldReader:
         return value
 
     def number(
-        self, value: Any, where: str, *, minimum: float | None = None, positive: bool = False
+        self,
+        value: Any,
+        where: str,
+        *,
+        minimum: float | None = None,
+        maximum: float | None = None,
+        positive: bool = False,
     ) -> float:
         if isinstance(value, bool) or not isinstance(value, int | float):
             raise self.error(where, f"must be a number, not {describe(value)}")
@@ -73,16 +79,24 @@ class FieldReader:
             raise self.error(where, f"must be a finite number, not {value}")
         if positive and value <= 0:
             raise self.error(where, f"must be positive, not {value}")
-        if minimum is not None and value < minimum:
-            raise self.error(where, f"must be at least {minimum}, not {value}")
+        self._in_range(value, where, minimum, maximum)
         return float(value)
 
-    def integer(self, value: Any, where: str, *, minimum: int | None = None) -> int:
+    def integer(
+        self, value: Any, where: str, *, minimum: int | None = None, maximum: int | None = None
+    ) -> int:
         if isinstance(value, bool) or not isinstance(value, int):
             raise self.error(where, f"must be a whole number, not {describe(value)}")
+        self._in_range(value, where, minimum, maximum)
+        return value
+
+    def _in_range(
+        self, value: float, where: str, minimum: float | None, maximum: float | None
+    ) -> None:
         if minimum is not None and value < minimum:
             raise self.error(where, f"must be at least {minimum}, not {value}")
-        return value
+        if maximum is not None and value > maximum:
+            raise self.error(where, f"must be at most {maximum}, not {value}")
 
     def boolean(self, value: Any, where: str) -> bool:
         if not isinstance(value, bool):

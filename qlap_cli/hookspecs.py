@@ -1,4 +1,8 @@
-"""The hooks a qlap plugin can implement. Argument names are API: never rename them."""
+"""The hooks a qlap plugin can implement. Argument names are API: never rename them.
+
+Each ``register_*`` hook is handed a ``register`` callback; ``docs/plugins.md`` describes
+them, ``docs/domains.md`` the contract a domain keeps.
+"""
 
 from __future__ import annotations
 
@@ -13,9 +17,10 @@ def register_domains(register):
     """Register simulated domains.
 
     ``register(name, factory, *, features=(), extra=None, description="")``: ``factory`` is a
-    callable ``factory(scenario) -> Domain`` or a ``"module:attr"`` string imported on first use;
-    ``features`` lists the feature names the domain computes (checked when a scenario loads,
-    without importing the simulator); ``extra`` names the pip extra it needs.
+    class with ``from_scenario(scenario)`` or a callable ``factory(scenario) -> Domain``, or a
+    ``"module:attr"`` string imported on first use; ``features`` lists the feature names the
+    domain computes (checked when a scenario loads, without importing the simulator);
+    ``extra`` names the pip extra it needs.
     """
 
 
@@ -34,7 +39,17 @@ def register_updaters(register):
     """Register learning rules.
 
     ``register(name, updater, *, description="")``: ``updater`` is a
-    :class:`qlap_cli.updaters.Updater`.
+    :class:`qlap_cli.updaters.Updater` whose ``name`` is ``name``.
+    """
+
+
+@hookspec
+def register_scenarios(register):
+    """Register scenario files under short names.
+
+    ``register(name, path, *, description="")``: ``name`` like ``"point/slow-zone"`` (what
+    ``qlap scenarios`` lists and every command accepts), ``path`` the YAML file (a path or an
+    ``importlib.resources`` file shipped as package data).
     """
 
 

@@ -1,17 +1,27 @@
-"""The plugin manager: built-in plugins register directly, third-party ones via entry points."""
+"""The plugin manager: built-in plugins register directly, third-party ones via entry points.
+
+Loading can never break qlap. A plugin that does not import, implements a hook qlap does not
+have, or whose hooks raise or register something malformed is skipped with one warning line
+naming it and the cause; every other plugin and command keeps working.
+"""
 
 from __future__ import annotations
 
 import importlib
 import os
+import re
 import sys
-from functools import partial
+from collections.abc import Callable
+from dataclasses import dataclass, field, replace
+from pathlib import Path
 from typing import Any
 
 import pluggy
 
 from qlap_cli import __version__, hookspecs
-from qlap_cli.registry import Entry, Registry
+from qlap_cli.errors import QlapError
+from qlap_cli.registry import Check, Entry, Registry
+from qlap_cli.updaters import Updater
 
 # Built-ins are registered like any plugin but never listed as entry points too (pluggy would
 # see the module twice and refuse it).
@@ -21,19 +31,94 @@ DEFAULT_PLUGINS = (
     "qlap_driving",
     "qlap_litellm",
     "qlap_robosuite",
+    "qlap_scenarios",
 )
+ENTRY_POINT_GROUP = "qlap"
 
 pm = pluggy.PluginManager("qlap")
 pm.add_hookspecs(hookspecs)
 
+
+def _check_updater(entry: Entry, obj: Any) -> str | None:
+    if not isinstance(obj, Updater):
+        return f"'{entry.name}' as {type(obj).__name__}, not a qlap_cli.updaters.Updater"
+    if obj.name != entry.name:
+        return (
+            f"'{entry.name}', but its Updater is named '{obj.name}'; give register() and "
+            "Updater() the same name"
+        )
+    return None
+
+
+def _check_factory(entry: Entry, obj: Any) -> str | None:
+    if callable(obj) or callable(getattr(obj, "from_scenario", None)):
+        return None
+    return f"'{entry.name}' as {type(obj).__name__}, which is neither a class nor a function"
+
+
+def _check_scenario(entry: Entry, obj: Any) -> str | None:
+    if re.fullmatch(r"[\w.-]+(/[\w.-]+)*", entry.name) is None or entry.name.endswith(".yaml"):
+        return f"'{entry.name}': a short name is words joined by '/', e.g. 'point/slow-zone'"
+    if not Path(str(obj)).is_file():
+        return f"'{entry.name}' as {obj}, which is not a file; ship the YAML as package data"
+    return None
+
+
+@dataclass(frozen=True)
+class Kind:
+    """One ``register_*`` hook: what it registers, the keywords its ``register`` callback takes
+    besides ``description``, and how a registered object is checked."""
+
+    hook: str
+    kind: str
+    label: str
+    keywords: tuple[str, ...] = ()
+    check: Check | None = None
+    #: False when a text target is data (a file path), not a ``"module:attr"`` to import.
+    lazy: bool = True
+
+
+KINDS = (
+    Kind("register_domains", "domain", "domains", ("features", "extra"), _check_factory),
+    Kind("register_llm_backends", "language backend", "backends", ("extra",), _check_factory),
+    Kind("register_updaters", "updater", "updaters", (), _check_updater),
+    Kind("register_scenarios", "scenario", "scenarios", (), _check_scenario, lazy=False),
+)
+
+
+@dataclass(frozen=True)
+class PluginInfo:
+    """Where a plugin comes from, as ``qlap plugins`` shows it."""
+
+    name: str
+    builtin: bool
+    distribution: str | None
+    version: str | None
+    description: str
+    #: The module the plugin's code lives in (what a resumed sweep fingerprints).
+    module: str | None
+
+
+@dataclass
+class _State:
+    key: tuple = ()
+    registries: dict[str, Registry] = field(default_factory=dict)
+    problems: dict[str, str] = field(default_factory=dict)
+
+
 _loaded = False
+_infos: dict[str, PluginInfo] = {}
+#: Plugins that could not even be registered (import failure, bad hook signature), with why.
+_not_loaded: dict[str, tuple[PluginInfo, str]] = {}
+_state = _State()
 
 
 def load_plugins() -> pluggy.PluginManager:
     """Register the built-ins and installed third-party plugins once per process.
 
-    ``QLAP_LOAD_PLUGINS`` (comma-separated distribution names, empty for none) restricts which
-    third-party plugins load; tests skip entry points entirely.
+    ``QLAP_LOAD_PLUGINS`` (comma-separated plugin or distribution names, empty for none)
+    restricts which third-party plugins load; an unknown name is a :class:`QlapError`. Tests
+    skip entry points entirely.
     """
     global _loaded
     if _loaded:
@@ -41,82 +126,312 @@ def load_plugins() -> pluggy.PluginManager:
     _loaded = True
     for name in DEFAULT_PLUGINS:
         if pm.get_plugin(name) is None:
-            pm.register(importlib.import_module(name), name=name)
+            info = PluginInfo(name, True, "qlap", __version__, "", name)
+            _add(name, lambda name=name: importlib.import_module(name), info)
     if not getattr(sys, "_called_from_test", False):
-        allowed = os.environ.get("QLAP_LOAD_PLUGINS")
-        if allowed is None:
-            pm.load_setuptools_entrypoints("qlap")
-        else:
-            for dist in filter(None, (d.strip() for d in allowed.split(","))):
-                _load_distribution(dist)
-    pm.check_pending()
+        for ep, info in _chosen_entry_points(os.environ.get("QLAP_LOAD_PLUGINS")):
+            _add(ep.name, ep.load, info)
     return pm
 
 
-def _load_distribution(dist_name: str) -> None:
-    from importlib.metadata import distribution
+def _chosen_entry_points(allowed: str | None) -> list[tuple[Any, PluginInfo]]:
+    from importlib.metadata import entry_points
 
-    for ep in distribution(dist_name).entry_points:
-        if ep.group == "qlap" and pm.get_plugin(ep.name) is None:
-            pm.register(ep.load(), name=ep.name)
+    found: dict[tuple[str, str | None], tuple[Any, PluginInfo]] = {}
+    for ep in entry_points(group=ENTRY_POINT_GROUP):
+        dist = getattr(ep, "dist", None)
+        dist_name = dist.name if dist is not None else None
+        info = PluginInfo(
+            name=ep.name,
+            builtin=False,
+            distribution=dist_name,
+            version=dist.version if dist is not None else None,
+            description=(dist.metadata.get("Summary") or "") if dist is not None else "",
+            module=ep.module,
+        )
+        found.setdefault((ep.name, dist_name), (ep, info))
+    if allowed is None:
+        return list(found.values())
+    wanted = {_normal(n) for n in allowed.split(",") if n.strip()}
+    known = {_normal(n) for n in (*DEFAULT_PLUGINS, "qlap")}
+    chosen = []
+    for ep, info in found.values():
+        names = {_normal(ep.name), _normal(info.distribution or "")}
+        if names & wanted:
+            chosen.append((ep, info))
+            known |= names
+    unknown = sorted(wanted - known)
+    if unknown:
+        installed = (
+            ", ".join(f"{ep.name} ({info.distribution})" for ep, info in found.values()) or "none"
+        )
+        raise QlapError(
+            f"QLAP_LOAD_PLUGINS names {', '.join(unknown)}, which is no installed qlap plugin "
+            f"(installed: {installed}); give plugin or distribution names, or unset it to "
+            "load every plugin"
+        )
+    return chosen
 
 
-def _collect(hook_name: str, kind: str, entry_kwargs: tuple[str, ...]) -> Registry:
+def _normal(name: str) -> str:
+    return re.sub(r"[-_.]+", "-", name.strip()).lower()
+
+
+def _add(name: str, load: Callable[[], Any], info: PluginInfo) -> None:
+    """Import and register one plugin; on any failure skip it with a warning."""
+    if pm.get_plugin(name) is not None:
+        _skip_unloaded(info, f"its name clashes with plugin '{name}' already loaded")
+        return
+    try:
+        plugin = load()
+    except Exception as err:  # noqa: BLE001 - a plugin that fails to import is skipped
+        _skip_unloaded(info, f"it does not import ({type(err).__name__}: {_one_line(err)})")
+        return
+    try:
+        pm.register(plugin, name=name)
+    except (pluggy.PluginValidationError, ValueError) as err:
+        _skip_unloaded(info, _one_line(err))
+        return
+    _infos[name] = info if info.description else replace(info, description=_summary(plugin))
+
+
+def _skip_unloaded(info: PluginInfo, reason: str) -> None:
+    _not_loaded[info.name] = (info, reason)
+    warn(f"{plugin_label(info.name, info)} skipped: {reason}")
+
+
+def warn(message: str) -> None:
+    """One warning line on stderr (results on stdout stay clean)."""
+    print(f"warning: {message}", file=sys.stderr)
+
+
+def _one_line(err: BaseException) -> str:
+    return " ".join(str(err).split())
+
+
+def info(name: str) -> PluginInfo:
+    """What is known about plugin ``name`` (a plugin registered by hand has no distribution)."""
+    if name in _infos:
+        return _infos[name]
+    if name in _not_loaded:
+        return _not_loaded[name][0]
+    plugin = pm.get_plugin(name)
+    module = getattr(plugin, "__name__", None) or type(plugin).__module__
+    return PluginInfo(name, False, None, None, _summary(plugin), module)
+
+
+def _summary(plugin: Any) -> str:
+    """The first paragraph of a plugin's docstring, on one line."""
+    doc = (getattr(plugin, "__doc__", None) or "").strip().split("\n\n")[0]
+    return " ".join(doc.replace("``", "").split())
+
+
+def plugin_label(name: str, about: PluginInfo | None = None) -> str:
+    """``plugin 'point' (qlap-point-robot 0.1.0)``, how messages name a plugin."""
+    about = about or info(name)
+    if about.builtin:
+        return f"built-in plugin '{name}'"
+    dist = " ".join(x for x in (about.distribution, about.version) if x)
+    return f"plugin '{name}'" + (f" ({dist})" if dist else "")
+
+
+def _registries() -> _State:
+    """The registries of every plugin that registered cleanly, rebuilt when the set of
+    plugins changes (tests add and remove plugins)."""
     load_plugins()
-    registry = Registry(kind)
+    key = tuple((n, p) for n, p in pm.list_name_plugin() if p is not None)
+    if key != _state.key:
+        _state.registries, _state.problems = _build(key)
+        _state.key = key
+    return _state
 
-    def register(plugin: str, name: str, target: Any, **kwargs: Any) -> None:
-        unknown = set(kwargs) - set(entry_kwargs) - {"description"}
+
+def _build(plugins: tuple[tuple[str, Any], ...]) -> tuple[dict[str, Registry], dict[str, str]]:
+    problems: dict[str, str] = {}
+    registries = {k.hook: Registry(k.kind, k.check) for k in KINDS}
+    for name, plugin in plugins:
+        for attr in _undecorated_hooks(plugin):
+            warn(
+                f"{plugin_label(name)}: {attr}() has no @hookimpl, so qlap never calls it; "
+                "decorate it with @qlap_cli.hookimpl"
+            )
+        try:
+            entries = _entries_of(name, plugin)
+            for kind, entry in entries:
+                if entry.name in registries[kind.hook]:
+                    other = registries[kind.hook].get(entry.name).plugin
+                    raise _Rejected(
+                        f"its {kind.kind} '{entry.name}' is already registered by "
+                        f"{plugin_label(other)}; rename it"
+                    )
+        except _Rejected as err:
+            problems[name] = str(err)
+            warn(f"{plugin_label(name)} skipped: {err}")
+            continue
+        for kind, entry in entries:
+            registries[kind.hook].add(entry)
+    skipped = [*problems, *_not_loaded]
+    if skipped:
+        plural = "s" if len(skipped) > 1 else ""
+        hint = f"skipped plugin{plural} {', '.join(skipped)}: see qlap plugins"
+        for registry in registries.values():
+            registry.skipped = hint
+    return registries, problems
+
+
+class _Rejected(Exception):
+    """A plugin's registration is malformed; the message says how."""
+
+
+def _entries_of(name: str, plugin: Any) -> list[tuple[Kind, Entry]]:
+    """Everything ``plugin`` registers, or :class:`_Rejected` saying what is wrong."""
+    hooks = {k.hook for k in KINDS} | {"register_commands"}
+    for caller in pm.get_hookcallers(plugin) or []:
+        if caller.name not in hooks:
+            raise _Rejected(
+                f"it implements {caller.name}, which is not a qlap hook; the hooks are "
+                f"{', '.join(sorted(hooks))}"
+            )
+    out: list[tuple[Kind, Entry]] = []
+    for kind in KINDS:
+        for impl in getattr(pm.hook, kind.hook).get_hookimpls():
+            if impl.plugin is not plugin:
+                continue
+            try:
+                impl.function(register=_register_into(out, kind, name))
+            except _Rejected as err:
+                raise _Rejected(f"{kind.hook}: {err}") from None
+            except Exception as err:  # noqa: BLE001 - a hook that raises skips its plugin
+                raise _Rejected(
+                    f"{kind.hook} raised {type(err).__name__}: {_one_line(err)}"
+                ) from None
+    return out
+
+
+def _register_into(out: list[tuple[Kind, Entry]], kind: Kind, plugin: str) -> Callable[..., None]:
+    allowed = (*kind.keywords, "description")
+
+    def register(name: Any, target: Any, /, **kwargs: Any) -> None:
+        unknown = sorted(set(kwargs) - set(allowed))
         if unknown:
-            raise TypeError(f"register() got unexpected keyword(s) {sorted(unknown)}")
-        meta = {k: kwargs.pop(k) for k in list(kwargs) if k not in ("extra", "description")}
-        registry.add(Entry(kind=kind, name=name, plugin=plugin, target=target, meta=meta, **kwargs))
+            raise _Rejected(
+                f"register() got unknown keyword{'s' if len(unknown) > 1 else ''} "
+                f"{', '.join(unknown)}; it takes {', '.join(allowed)}"
+            )
+        if not isinstance(name, str) or not name.strip():
+            raise _Rejected(f"register() needs a name as text, not {name!r}")
+        if not kind.lazy:
+            target = Path(str(target))
+        extra = kwargs.pop("extra", None)
+        entry = Entry(
+            kind=kind.kind,
+            name=name,
+            plugin=plugin,
+            target=target,
+            extra=extra,
+            description=str(kwargs.pop("description", "")),
+            meta=kwargs,
+        )
+        eager = not (kind.lazy and isinstance(target, str))
+        problem = kind.check(entry, target) if kind.check and eager else None
+        if problem:
+            raise _Rejected(f"registered {kind.kind} {problem}")
+        out.append((kind, entry))
 
-    for impl in getattr(pm.hook, hook_name).get_hookimpls():
-        impl.function(register=partial(register, impl.plugin_name))
-    return registry
+    return register
+
+
+def _undecorated_hooks(plugin: Any) -> list[str]:
+    """``register_*`` functions a plugin defines without ``@hookimpl`` (qlap never calls them)."""
+    module = getattr(plugin, "__name__", None) if isinstance(plugin, type(sys)) else None
+    out = []
+    for attr in dir(plugin):
+        fn = getattr(plugin, attr, None)
+        if not attr.startswith("register_") or not callable(fn) or hasattr(fn, "qlap_impl"):
+            continue
+        if module is None or getattr(fn, "__module__", None) == module:
+            out.append(attr)
+    return out
+
+
+def add_commands(app: Any) -> None:
+    """Let every cleanly loaded plugin add its commands; one that raises is skipped."""
+    state = _registries()
+    for impl in pm.hook.register_commands.get_hookimpls():
+        if impl.plugin_name in state.problems:
+            continue
+        try:
+            impl.function(app=app)
+        except Exception as err:  # noqa: BLE001 - a broken plugin never breaks the CLI
+            warn(
+                f"{plugin_label(impl.plugin_name)}: register_commands raised "
+                f"{type(err).__name__}: {_one_line(err)}; its commands are missing"
+            )
+
+
+def registry(hook: str) -> Registry:
+    """The names registered through ``hook`` (e.g. ``"register_domains"``)."""
+    return _registries().registries[hook]
 
 
 def domains() -> Registry:
-    return _collect("register_domains", "domain", ("features", "extra"))
+    return registry("register_domains")
 
 
 def backends() -> Registry:
-    return _collect("register_llm_backends", "language backend", ("extra",))
+    return registry("register_llm_backends")
 
 
 def updaters() -> Registry:
-    return _collect("register_updaters", "updater", ())
+    return registry("register_updaters")
+
+
+def scenarios() -> Registry:
+    return registry("register_scenarios")
+
+
+def label(hook: str, name: str, *, fallback: str) -> str:
+    """``domain 'point' of plugin 'point' (qlap-point-robot 0.1.0)``: how a registered name
+    is named in messages; ``fallback`` when nothing is registered under ``name``."""
+    reg = registry(hook)
+    if name not in reg:
+        return fallback
+    entry = reg.get(name)
+    return f"{reg.kind} '{name}' of {plugin_label(entry.plugin)}"
 
 
 def plugin_summaries() -> list[dict[str, Any]]:
-    """Every plugin with the hooks it implements and the names it registered."""
-    load_plugins()
-    registered: dict[str, dict[str, list[str]]] = {}
-    for label, registry in (
-        ("domains", domains()),
-        ("backends", backends()),
-        ("updaters", updaters()),
-    ):
-        for entry in registry:
-            registered.setdefault(entry.plugin, {}).setdefault(label, []).append(entry.name)
+    """Every plugin: where it comes from, its hooks, what it registered, or why it was skipped."""
+    state = _registries()
+    registered: dict[str, dict[str, list[Entry]]] = {}
+    for kind in KINDS:
+        for entry in state.registries[kind.hook]:
+            registered.setdefault(entry.plugin, {}).setdefault(kind.label, []).append(entry)
+    rows = [
+        (name, sorted(h.name for h in pm.get_hookcallers(plugin) or []), state.problems.get(name))
+        for name, plugin in state.key
+    ]
+    rows += [(name, [], reason) for name, (_, reason) in _not_loaded.items()]
     out = []
-    for name, plugin in sorted(pm.list_name_plugin(), key=lambda item: item[0]):
-        hooks = sorted(h.name for h in pm.get_hookcallers(plugin) or [])
-        version = __version__ if name in DEFAULT_PLUGINS else None
-        for dist_plugin, dist in pm.list_plugin_distinfo():
-            if dist_plugin is plugin:
-                version = dist.version
+    for name, hooks, problem in sorted(rows):
+        about = info(name)
+        mine = registered.get(name, {})
         out.append(
             {
                 "name": name,
-                "builtin": name in DEFAULT_PLUGINS,
-                "version": version,
+                "builtin": about.builtin,
+                "distribution": about.distribution,
+                "version": about.version,
+                "description": about.description,
+                "status": "skipped" if problem else "ok",
+                "problem": problem,
                 "hooks": hooks,
-                **{
-                    k: registered.get(name, {}).get(k, [])
-                    for k in ("domains", "backends", "updaters")
-                },
+                **{k.label: [e.name for e in mine.get(k.label, [])] for k in KINDS},
+                "registered": [
+                    {"kind": e.kind, "name": e.name, "description": e.description}
+                    for k in KINDS
+                    for e in mine.get(k.label, [])
+                ],
             }
         )
     return out

@@ -1,4 +1,4 @@
-"""Named things plugins register (domains, language backends, updaters), with lazy loading.
+"""Named things plugins register (domains, language backends, rules, scenarios), loaded lazily.
 
 A plugin hands the core either an object or a ``"module:attr"`` string; strings are imported on
 first use, so listing plugins never imports a simulator or a network client.
@@ -7,7 +7,7 @@ first use, so listing plugins never imports a simulator or a network client.
 from __future__ import annotations
 
 import importlib
-from collections.abc import Iterator, Mapping
+from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -31,33 +31,44 @@ class Entry:
         if not isinstance(self.target, str):
             return self.target
         module_name, _, attr = self.target.partition(":")
+        where = f"plugin '{self.plugin}' registered {self.kind} '{self.name}' as '{self.target}'"
         try:
             module = importlib.import_module(module_name)
         except ModuleNotFoundError as err:
-            if self.extra and err.name and not err.name.startswith(module_name.split(".")[0]):
+            own = module_name.split(".")[0]
+            if self.extra and err.name and not err.name.startswith(own):
                 raise MissingExtraError(
                     f"{self.kind} '{self.name}'", err.name, self.extra
                 ) from None
-            raise
+            raise PluginError(
+                f"{where}, which does not import ({err}); fix the target given to register() "
+                "or reinstall the plugin"
+            ) from None
+        except Exception as err:  # noqa: BLE001 - any import-time failure is the plugin's
+            raise PluginError(
+                f"{where}, which fails to import ({type(err).__name__}: {err}); fix that module"
+            ) from None
         try:
             return getattr(module, attr)
         except AttributeError:
-            raise PluginError(
-                f"plugin '{self.plugin}' registered {self.kind} '{self.name}' as "
-                f"'{self.target}', but {module_name} has no '{attr}'"
-            ) from None
+            raise PluginError(f"{where}, but {module_name} has no '{attr}'") from None
+
+
+#: Checks a loaded object against its entry; returns what is wrong, or ``None``.
+Check = Callable[[Entry, Any], str | None]
 
 
 class Registry:
-    """Names of one kind; a name registered twice is an error naming both plugins."""
+    """Names of one kind, in registration order (built-ins first)."""
 
-    def __init__(self, kind: str) -> None:
+    def __init__(self, kind: str, check: Check | None = None, skipped: str = "") -> None:
         self.kind = kind
+        self.check = check
+        #: Said after "unknown <kind>" errors, e.g. which plugins were skipped and why.
+        self.skipped = skipped
         self._entries: dict[str, Entry] = {}
 
     def add(self, entry: Entry) -> None:
-        if not entry.name or not isinstance(entry.name, str):
-            raise PluginError(f"plugin '{entry.plugin}' registered a {self.kind} with no name")
         previous = self._entries.get(entry.name)
         if previous is not None:
             raise PluginError(
@@ -71,7 +82,19 @@ class Registry:
             return self._entries[name]
         except KeyError:
             choices = ", ".join(sorted(self._entries)) or "none installed"
-            raise PluginError(f"unknown {self.kind} '{name}'; choose from {choices}") from None
+            hint = f" ({self.skipped})" if self.skipped else ""
+            raise PluginError(
+                f"unknown {self.kind} '{name}'; choose from {choices}{hint}"
+            ) from None
+
+    def load(self, name: str) -> Any:
+        """The object registered as ``name``, checked; a :class:`PluginError` if it is bad."""
+        entry = self.get(name)
+        obj = entry.load()
+        problem = self.check(entry, obj) if self.check is not None else None
+        if problem:
+            raise PluginError(f"plugin '{entry.plugin}' registered {self.kind} {problem}")
+        return obj
 
     def names(self) -> list[str]:
         return list(self._entries)

@@ -2,7 +2,8 @@
 
 The runner joins the generic episode loop, the interpreter and an updater. A language reply
 that fails validation never stops an episode: that correction falls back to the physical-only
-step α·ΔΦ and the reason is recorded.
+step α·ΔΦ and the reason is recorded. A non-finite ΔΦ, Δθ or θ does stop it, with a
+:class:`~qlap_cli.errors.ContractError` naming the plugin at fault (:mod:`qlap_cli.boundary`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli import metrics
+from qlap_cli import boundary, metrics
 from qlap_cli.backends import LanguageBackend
 from qlap_cli.episode import Correction, Episode, Person, SimulatedExpert, run_episode
 from qlap_cli.errors import BackendError, InterpretationError
@@ -127,6 +128,7 @@ def run(
 
     def update(correction: Correction, theta: np.ndarray) -> np.ndarray:
         index, dphi = correction.index, correction.dphi
+        boundary.check_dphi(domain, dphi, names, index)
         interp = None
         reason = None
         failed_trace: dict[str, Any] = {}
@@ -142,17 +144,14 @@ def run(
                 reason = str(err)
                 failed_trace = getattr(err, "trace", {})
         if reason is None:
-            delta = updater.delta(
-                UpdateInputs(
-                    theta=theta,
-                    dphi=dphi,
-                    interpretation=interp,
-                    params=scn.learning,
-                    ground_truth=scn.ground_truth,
-                )
+            inputs = UpdateInputs(
+                theta=theta,
+                dphi=dphi,
+                interpretation=interp,
+                params=scn.learning,
+                ground_truth=scn.ground_truth,
             )
-            if not np.all(np.isfinite(delta)):
-                reason = f"the {updater.name} update was not finite"
+            delta = boundary.rule_delta(updater, inputs, names, index)
         if reason is not None:
             delta = scn.learning.alpha * dphi
             fallback = {"update": index + 1, "reason": reason}
@@ -164,7 +163,9 @@ def run(
             if interp is None
             else {**interp.as_dict(names), "trace": jsonable(dict(interp.trace))}
         )
-        return theta + delta
+        theta = theta + delta
+        boundary.check_weights(updater, theta, names, index)
+        return theta
 
     started = time.perf_counter()
     episode = run_episode(

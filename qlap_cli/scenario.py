@@ -36,6 +36,7 @@ TOP_LEVEL_KEYS = {
     "episode": "steps and intervention windows",
     "llm": "language backend settings",
     "simulation": "domain-specific simulation settings",
+    "example_correction": "a representative correction (dphi) that qlap parse uses by default",
     "notes": "free text",
 }
 FEATURE_KEYS = ("name", "description", "words", "hazard")
@@ -62,7 +63,8 @@ class LearningParams:
     """Parameters of the update rules (paper Appendix A defaults).
 
     ``lr`` holds per-method learning rates (``phri``, ``masked``); ``reference_eps`` is the
-    single epsilon the authors' code uses inside its confidence term.
+    single epsilon the authors' code uses inside its confidence term. ``extra`` holds the
+    parameters rules declare (:class:`qlap_cli.updaters.Param`), read as ``params[name]``.
     """
 
     alpha: float = 1.0
@@ -73,15 +75,42 @@ class LearningParams:
     cap: float = 5.0
     reference_eps: float = 1e-4
     lr: Mapping[str, float] = field(default_factory=lambda: {"phri": 1.0, "masked": 1.0})
+    extra: Mapping[str, Any] = field(default_factory=dict)
 
     def rate(self, method: str) -> float:
         """The learning rate of ``method``, falling back to ``alpha``."""
         return float(self.lr.get(method, self.alpha))
 
+    def __getitem__(self, name: str) -> Any:
+        """A rule's declared parameter (its default when the scenario does not set it)."""
+        try:
+            return self.extra[name]
+        except KeyError:
+            raise KeyError(
+                f"learning parameter '{name}' is not declared by any installed rule; declare it "
+                "with Updater(params=(Param(...),)) and load the scenario with "
+                "qlap_cli.assemble.scenario"
+            ) from None
+
     def as_dict(self) -> dict[str, Any]:
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name != "lr"}
+        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in CONTAINERS}
         out["lr"] = dict(self.lr)
+        out.update(self.extra)
         return out
+
+
+#: LearningParams fields that are not parameters themselves.
+CONTAINERS = ("lr", "extra")
+
+
+@dataclass(frozen=True)
+class RuleCatalog:
+    """What the installed rules tell the scenario loader: their names (the keys ``learning.lr``
+    may use) and the parameters they declare, each with the rule that declares it."""
+
+    names: tuple[str, ...]
+    params: Mapping[str, Any] = field(default_factory=dict)
+    owners: Mapping[str, str] = field(default_factory=dict)
 
 
 @dataclass(frozen=True)
@@ -117,6 +146,8 @@ class Scenario:
     episode: EpisodeSpec
     llm: LLMSpec
     simulation: Mapping[str, Any]
+    #: ΔΦ of a representative correction (``qlap parse`` uses it when given no ``--dphi``).
+    example_correction: np.ndarray | None = None
 
     @property
     def feature_names(self) -> tuple[str, ...]:
@@ -133,12 +164,18 @@ class Scenario:
 FeatureLookup = Callable[[str], Sequence[str] | None]
 
 
-def load_scenario(path: str | Path, *, domain_features: FeatureLookup | None = None) -> Scenario:
+def load_scenario(
+    path: str | Path,
+    *,
+    domain_features: FeatureLookup | None = None,
+    rules: RuleCatalog | None = None,
+) -> Scenario:
     """Read and validate a scenario file.
 
     ``domain_features(domain)`` gives the feature names a domain computes (or ``None`` if it does
     not say); a listed feature the domain does not have is then an error at load time. It may
-    raise ``ValueError`` for an unknown domain.
+    raise ``ValueError`` for an unknown domain. ``rules`` lets ``learning:`` hold the rules'
+    declared parameters and checks ``learning.lr`` keys against the rules' names.
     """
     path = Path(path)
     if not path.exists():
@@ -153,11 +190,15 @@ def load_scenario(path: str | Path, *, domain_features: FeatureLookup | None = N
         ) from None
     except (OSError, UnicodeDecodeError) as err:
         raise ScenarioError(path, None, f"cannot read the file ({err})") from None
-    return parse_scenario(raw, path=path, domain_features=domain_features)
+    return parse_scenario(raw, path=path, domain_features=domain_features, rules=rules)
 
 
 def parse_scenario(
-    raw: Any, *, path: Path | None = None, domain_features: FeatureLookup | None = None
+    raw: Any,
+    *,
+    path: Path | None = None,
+    domain_features: FeatureLookup | None = None,
+    rules: RuleCatalog | None = None,
 ) -> Scenario:
     """Validate an already-parsed YAML mapping (see :func:`load_scenario`)."""
     v = _Validator(path)
@@ -190,6 +231,12 @@ def parse_scenario(
         raise v.error("utterance", "is missing or empty; give the simulated human's words")
     simulation = top.get("simulation", {})
     v.mapping(simulation, "simulation")
+    example = None
+    if top.get("example_correction") is not None:
+        block = v.mapping(top["example_correction"], "example_correction", ("dphi",))
+        example = v.weight_vector(
+            v.required(block, "dphi", "example_correction"), names, "example_correction.dphi"
+        )
     return Scenario(
         path=path,
         name=v.string(top.get("name", path.stem if path else "scenario"), "name"),
@@ -203,10 +250,11 @@ def parse_scenario(
         initial_weights=initial,
         ground_truth=truth,
         demonstrator=demo,
-        learning=v.learning(top.get("learning", {})),
+        learning=v.learning(top.get("learning", {}), rules),
         episode=episode,
         llm=v.llm(top.get("llm", {})),
         simulation=simulation,
+        example_correction=example,
     )
 
 
@@ -268,21 +316,46 @@ class _Validator(FieldReader):
             raise self.error(name, f"must map each feature to a number, not {describe(value)}")
         return np.array(items, dtype=float)
 
-    def learning(self, value: Any) -> LearningParams:
-        value = self.mapping(value, "learning", [f.name for f in fields(LearningParams)])
+    def learning(self, value: Any, rules: RuleCatalog | None) -> LearningParams:
+        shared = [f.name for f in fields(LearningParams) if f.name != "extra"]
+        declared = dict(rules.params) if rules is not None else {}
+        value = self.mapping(value, "learning", [*shared, *declared])
         kwargs: dict[str, Any] = {}
+        extra = {name: param.default for name, param in declared.items()}
         for key, item in value.items():
             if key == "lr":
-                lr = self.mapping(item, "learning.lr")
-                kwargs["lr"] = {
-                    str(m): self.number(x, f"learning.lr.{m}", minimum=0.0) for m, x in lr.items()
-                }
+                kwargs["lr"] = self.rates(item, rules)
+            elif key in declared:
+                owner = rules.owners.get(key, "?") if rules is not None else "?"
+                extra[key] = self.rule_param(item, declared[key], owner)
             else:
                 kwargs[key] = self.number(item, f"learning.{key}", minimum=0.0)
-        params = LearningParams(**kwargs)
+        params = LearningParams(**kwargs, extra=extra)
         if params.alpha <= 0:
             raise self.error("learning.alpha", "must be positive")
         return params
+
+    def rates(self, value: Any, rules: RuleCatalog | None) -> dict[str, float]:
+        lr = self.mapping(value, "learning.lr")
+        for method in lr:
+            if rules is not None and method not in rules.names:
+                raise self.error(
+                    f"learning.lr.{method}",
+                    f"no installed rule is called '{method}'; choose from "
+                    f"{', '.join(sorted(rules.names))}",
+                )
+        return {str(m): self.number(x, f"learning.lr.{m}", minimum=0.0) for m, x in lr.items()}
+
+    def rule_param(self, value: Any, param: Any, owner: str) -> Any:
+        where = f"learning.{param.name}"
+        try:
+            if param.type is bool:
+                return self.boolean(value, where)
+            if param.type is int:
+                return self.integer(value, where, minimum=param.low, maximum=param.high)
+            return self.number(value, where, minimum=param.low, maximum=param.high)
+        except ScenarioError as err:
+            raise self.error(where, f"{err.message} (a parameter of rule '{owner}')") from None
 
     def episode(self, value: Any) -> EpisodeSpec:
         value = self.mapping(value, "episode", ("steps", "windows"))

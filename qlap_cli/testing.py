@@ -3,8 +3,9 @@
 from __future__ import annotations
 
 from collections import deque
-from collections.abc import Iterable
-from typing import ClassVar
+from collections.abc import Iterable, Iterator
+from contextlib import contextmanager
+from typing import Any, ClassVar
 
 from qlap_cli.chat import ChatBackend
 
@@ -23,3 +24,24 @@ class ScriptedChat(ChatBackend):
         if not self.replies:
             raise AssertionError("ScriptedChat ran out of replies")
         return self.replies.popleft()
+
+
+@contextmanager
+def registered(plugin: Any, name: str | None = None) -> Iterator[Any]:
+    """``plugin`` (a module or object with hooks) registered with qlap for the block, as if it
+    were installed; a no-op when it already is (e.g. loaded from its entry point)::
+
+        with registered(my_plugin):
+            result = CliRunner().invoke(app, ["run", "my/scenario"])
+    """
+    from qlap_cli import plugins
+
+    manager = plugins.load_plugins()
+    if manager.is_registered(plugin):
+        yield plugin
+        return
+    manager.register(plugin, name=name or getattr(plugin, "__name__", None))
+    try:
+        yield plugin
+    finally:
+        manager.unregister(plugin)

@@ -1,7 +1,9 @@
-"""The interface of a learning rule: which language it needs, and its pure update function."""
+"""The interface of a learning rule: which language it needs, its parameters, and its pure
+update function."""
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -14,11 +16,17 @@ from qlap_cli.scenario import LearningParams
 NO_LANGUAGE = "none"
 ATTENTION = "attention"
 FULL = "full"
+LANGUAGE_NEEDS = (NO_LANGUAGE, ATTENTION, FULL)
 
 
 @dataclass(frozen=True)
 class UpdateInputs:
-    """Everything a rule may use at one correction; rules must not mutate the arrays."""
+    """Everything a rule may use at one correction; rules must not mutate the arrays.
+
+    ``params`` is the scenario's ``learning:`` block: the shared parameters as attributes
+    (``params.alpha``, ``params.rate("phri")``) and every declared rule parameter by name
+    (``params["damping"]``).
+    """
 
     theta: np.ndarray
     dphi: np.ndarray
@@ -28,12 +36,50 @@ class UpdateInputs:
 
 
 @dataclass(frozen=True)
+class Param:
+    """A parameter a rule reads from the scenario's ``learning:`` block.
+
+    ``learning: {name: value}`` is checked against ``type`` and the range [``low``, ``high``]
+    when the scenario loads; a scenario that leaves it out gets ``default``.
+    """
+
+    name: str
+    default: float | int | bool
+    type: type = float
+    low: float | None = None
+    high: float | None = None
+    description: str = ""
+
+    def __post_init__(self) -> None:
+        if self.type not in (float, int, bool):
+            raise ValueError(f"Param {self.name!r}: type must be float, int or bool")
+        if self.type is bool:
+            if not isinstance(self.default, bool):
+                raise ValueError(f"Param {self.name!r}: the default must be True or False")
+            return
+        if isinstance(self.default, bool) or not isinstance(self.default, int | float):
+            raise ValueError(f"Param {self.name!r}: the default must be a number")
+        if self.type is int and not isinstance(self.default, int):
+            raise ValueError(f"Param {self.name!r}: the default must be a whole number")
+        if not math.isfinite(self.default) or not self.in_range(self.default):
+            raise ValueError(
+                f"Param {self.name!r}: the default {self.default} is outside "
+                f"[{self.low}, {self.high}]"
+            )
+
+    def in_range(self, value: float) -> bool:
+        return (self.low is None or value >= self.low) and (self.high is None or value <= self.high)
+
+
+@dataclass(frozen=True)
 class Updater:
     """A named learning rule.
 
     ``language`` says which interpretation stages it needs (``none``, ``attention`` for the gate
     only, ``full`` for gate, confidence and shift); ``context`` is False when the interpreter
-    must not see ΔΦ (the paper's No-Context baseline). ``delta`` returns Δθ.
+    must not see ΔΦ (the paper's No-Context baseline); ``uses_dphi`` is False for rules whose
+    ``delta`` never reads ΔΦ (``qlap parse`` leaves out rules that use neither ΔΦ nor words);
+    ``params`` declares the rule's own ``learning:`` parameters. ``delta`` returns Δθ.
     """
 
     name: str
@@ -41,6 +87,17 @@ class Updater:
     language: str = NO_LANGUAGE
     context: bool = True
     description: str = ""
+    uses_dphi: bool = True
+    params: tuple[Param, ...] = ()
+
+    def __post_init__(self) -> None:
+        if self.language not in LANGUAGE_NEEDS:
+            raise ValueError(
+                f"Updater {self.name!r}: language must be one of {', '.join(LANGUAGE_NEEDS)}"
+            )
+        if not callable(self.delta):
+            raise ValueError(f"Updater {self.name!r}: delta must be a function of UpdateInputs")
+        object.__setattr__(self, "params", tuple(self.params))
 
     @property
     def uses_language(self) -> bool:

@@ -24,8 +24,8 @@ MU = [0.0, 0.0, 0.0, 3.0]
 CONFIDENCE = [0.2, 0.2, 0.2, 0.9]
 DPHI = {"cone_distance": 2.0, "lane_alignment": -0.5}
 DUMMY_KEY = "sk-test-0123456789abcdefDUMMY"
-# LM_att and LM_pref, with ΔΦ and again without it for the no-context rule.
-PARSE_REQUESTS = 4
+# LM_att and LM_pref, with ΔΦ (no-context's second reading, without ΔΦ, only when named).
+PARSE_REQUESTS = 2
 
 
 @pytest.fixture
@@ -69,9 +69,10 @@ def test_local_backend_answer_moves_the_weights_as_the_maths_says(server):
     # What went over the wire: the litellm "openai/llama3" model as the server's own name,
     # the paper's temperatures and the JSON reply format.
     bodies = [r.body for r in server.requests]
-    assert [b["model"] for b in bodies] == ["llama3"] * 4  # with and without ΔΦ (no-context)
-    assert [b["temperature"] for b in bodies] == [0.1, 0.3] * 2
+    assert [b["model"] for b in bodies] == ["llama3"] * 2
+    assert [b["temperature"] for b in bodies] == [0.1, 0.3]
     assert all(b["response_format"] == {"type": "json_object"} for b in bodies)
+    assert "no-context" not in out["delta"] and "no_context" not in out
     for stage in ("attention", "preference"):
         trace = out["trace"][stage]
         assert trace["model"] == "openai/llama3"
@@ -84,6 +85,17 @@ def test_local_backend_answer_moves_the_weights_as_the_maths_says(server):
         "cache": None,
         "offline": False,
     }
+
+
+def test_naming_no_context_adds_its_reading_without_the_correction(server):
+    out = parsed(parse(server, "--no-cache", "--methods", "quicklap,no-context"))
+    assert list(out["delta"]) == ["quicklap", "no-context"]
+    bodies = [r.body for r in server.requests]
+    assert [b["temperature"] for b in bodies] == [0.1, 0.3] * 2
+    # The second reading is shown no feature change (the paper's No-Context baseline).
+    shown = [json.dumps(b["messages"]) for b in bodies]
+    assert "cone_distance" in shown[0] and shown[0] != shown[2]
+    assert out["no_context"]["gate"] == dict(zip(FEATURES, GATE, strict=True))
 
 
 def test_local_backend_reads_model_and_server_from_the_environment(server, monkeypatch):

@@ -57,6 +57,7 @@ UPDATERS = (
         _language_only,
         language=FULL,
         description="QuickLAP without the physical term: Δθ_i = μ_i/(Λ_iσ²_i+1)",
+        uses_dphi=False,
     ),
     Updater(
         "quicklap",
@@ -70,6 +71,7 @@ UPDATERS = (
         language=FULL,
         context=False,
         description="language-only, the interpreter given no ΔΦ (paper's No-Context baseline)",
+        uses_dphi=False,
     ),
     Updater(
         "quicklap-reference",
@@ -78,7 +80,10 @@ UPDATERS = (
         description="the authors' code: Δθ = r⊙(w_φΔΦ + w_μμ), 0/1 gate, no cap",
     ),
     Updater(
-        "oracle", _oracle, description="sets θ to the scenario's ground truth at the first update"
+        "oracle",
+        _oracle,
+        description="sets θ to the scenario's ground truth at the first update",
+        uses_dphi=False,
     ),
 )
 

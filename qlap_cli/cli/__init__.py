@@ -8,7 +8,6 @@ from __future__ import annotations
 
 import sys
 
-import pluggy
 import typer
 
 from qlap_cli import plugins
@@ -36,10 +35,11 @@ def main() -> None:
     app(prog_name="qlap")
 
 
-# Third-party plugins may add commands; loading them here keeps `qlap --help` complete.
+# Third-party plugins may add commands; loading them here keeps `qlap --help` complete. A
+# broken plugin is skipped with a warning; only a bad QLAP_LOAD_PLUGINS stops here.
 try:
     plugins.load_plugins()
-    plugins.pm.hook.register_commands(app=app)
-except (QlapError, pluggy.PluginValidationError) as _err:
+    plugins.add_commands(app)
+except QlapError as _err:
     typer.echo(f"error: {_err}", err=True)
     sys.exit(1)

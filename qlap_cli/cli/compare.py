@@ -26,25 +26,43 @@ from qlap_cli.progress import SweepProgress
 @user_errors
 def compare_command(
     scenarios: Annotated[
-        list[str], typer.Argument(help="Scenario YAML files (paths or built-in names).")
-    ],
+        list[str] | None,
+        typer.Argument(
+            help="Scenario YAML files (paths or names from `qlap scenarios`); default: qlap's "
+            "driving scenarios C, CP, CPC-3 and CPC-4.",
+            show_default=False,
+        ),
+    ] = None,
     methods: Annotated[
         str, typer.Option("--methods", help="Comma-separated learning rules, e.g. phri,quicklap.")
-    ],
+    ] = ...,
     utterances: Annotated[
         str,
         typer.Option(
             "--utterances",
-            help="'paper' (each scenario's list) or a .txt/.yaml file of utterances.",
+            help="'paper' (each scenario's own utterances: the paper's six in qlap's "
+            "scenarios) or a .txt/.yaml file of utterances.",
         ),
     ] = "paper",
     seeds: Annotated[
         int | None,
-        typer.Option("--seeds", min=1, help="Use the first N seeds of the authors' sweep."),
+        typer.Option(
+            "--seeds",
+            min=1,
+            help="N seeds per scenario, from the scenario's seed: seed, seed+1, ... (default 1).",
+        ),
     ] = None,
     seed_list: Annotated[
-        str | None, typer.Option("--seed-list", help="Explicit comma-separated seeds.")
+        str | None,
+        typer.Option(
+            "--seed-list",
+            help="Explicit comma-separated seeds, or 'paper' for the authors' five "
+            "(paper:N for their first N).",
+        ),
     ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Rerun every episode, even those already done.")
+    ] = False,
     backend: BackendOpt = None,
     model: ModelOpt = None,
     api_base: ApiBaseOpt = None,
@@ -77,7 +95,14 @@ def compare_command(
 
     if seeds is not None and seed_list is not None:
         raise QlapError("give either --seeds N or --seed-list a,b,c, not both")
-    seed_values = _seed_list(seed_list) if seed_list is not None else plan.paper_seeds(seeds or 1)
+    seed_values = _seed_list(seed_list) if seed_list is not None else seeds or 1
+    console = make_console(stderr=as_json)
+    if not scenarios:
+        scenarios = assemble.default_scenarios()
+        typer.echo(
+            f"no scenario given: running {', '.join(scenarios)} (name scenarios to choose others)",
+            err=as_json,
+        )
     scns = [assemble.scenario(s) for s in scenarios]
     names = [s.name for s in scns]
     if len(set(names)) != len(names):
@@ -92,7 +117,6 @@ def compare_command(
     out_dir = outputs.output_dir(out)
     jobs = plan.plan(scns, upds, words, seed_values, backend=backend, model=model)
     sweep_settings = plan.SweepSettings(backend=backend, backend_settings=settings, regret=regret)
-    console = make_console(stderr=as_json)
     if network:
         # Episodes waiting on a model: one process each, so their simulation CPU spreads over
         # the cores too; forked children inherit the client library the probe imported.
@@ -106,6 +130,7 @@ def compare_command(
                 sweep_settings,
                 out_dir,
                 executor=executor,
+                force=force,
                 on_start=progress.skip,
                 on_done=progress.advance,
             )
@@ -155,6 +180,13 @@ def _fork_context():
 
 
 def _seed_list(text: str) -> list[int]:
+    from qlap_cli.sweep.plan import PAPER_SEED_COUNT, paper_seeds
+
+    name, _, count = text.strip().partition(":")
+    if name == "paper":
+        if count and not (count.isdigit() and int(count) > 0):
+            raise QlapError(f"--seed-list {text!r}: paper:N needs a whole number N ≥ 1")
+        return paper_seeds(int(count) if count else PAPER_SEED_COUNT)
     try:
         values = [int(s) for s in text.split(",") if s.strip()]
     except ValueError:

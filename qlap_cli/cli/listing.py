@@ -8,45 +8,70 @@ import typer
 
 from qlap_cli import assemble, plugins
 from qlap_cli.cli.common import echo_json, make_console, user_errors
+from qlap_cli.errors import QlapError
 
 
 @user_errors
 def plugins_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
 ) -> None:
-    """List installed plugins and the domains, backends and updaters each registered."""
+    """List installed plugins (distribution, version, description) and every domain, backend,
+    rule and scenario they registered. A plugin that was skipped says why."""
     summaries = plugins.plugin_summaries()
     if as_json:
         echo_json(summaries)
         return
+    from rich.markup import escape
     from rich.table import Table
 
-    table = Table(title="qlap plugins")
-    for column in ("plugin", "version", "domains", "backends", "updaters"):
+    console = make_console()
+    table = Table(title="qlap plugins (QLAP_LOAD_PLUGINS takes the plugin or distribution name)")
+    for column in ("plugin", "distribution", "version", "description"):
         table.add_column(column)
     for s in summaries:
+        about = s["description"]
+        if s["status"] != "ok":
+            about = f"[red]skipped: {escape(s['problem'])}[/red]"
+        else:
+            about = escape(about)
         name = s["name"] + (" (built-in)" if s["builtin"] else "")
-        table.add_row(
-            name,
-            s["version"] or "",
-            *(", ".join(s[k]) for k in ("domains", "backends", "updaters")),
-        )
-    make_console().print(table)
+        table.add_row(escape(name), escape(s["distribution"] or ""), s["version"] or "", about)
+    console.print(table)
+    names = Table(title="what they registered (scenarios: see qlap scenarios)")
+    for column in ("kind", "name", "plugin", "description"):
+        names.add_column(column)
+    for s in summaries:
+        for entry in s["registered"]:
+            if entry["kind"] != "scenario":
+                names.add_row(
+                    entry["kind"],
+                    escape(entry["name"]),
+                    escape(s["name"]),
+                    escape(entry["description"]),
+                )
+    console.print(names)
 
 
 @user_errors
 def scenarios_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
 ) -> None:
-    """List the built-in scenarios: their short names, domains, features and utterances."""
+    """List the registered scenarios (qlap's and plugins'): their short names, domains,
+    features and utterances. Every command accepts the short name."""
     rows = []
-    for name in assemble.builtin_scenarios():
-        scn = assemble.scenario(name)
+    registry = plugins.scenarios()
+    for name in assemble.registered_scenarios():
+        try:
+            scn = assemble.scenario(name)
+        except QlapError as err:
+            plugins.warn(f"scenario '{name}' of plugin '{registry.get(name).plugin}': {err}")
+            continue
         rows.append(
             {
                 "name": name,
                 "title": scn.title,
                 "domain": scn.domain,
+                "plugin": registry.get(name).plugin,
                 "features": list(scn.feature_names),
                 "utterances": list(scn.utterances),
                 "path": str(scn.path),
@@ -55,11 +80,15 @@ def scenarios_command(
     if as_json:
         echo_json(rows)
         return
+    from rich.markup import escape
     from rich.table import Table
 
-    table = Table(title="built-in scenarios (use the name wherever a scenario path goes)")
-    for column in ("name", "title", "domain", "features"):
+    table = Table(title="scenarios (use the name wherever a scenario path goes)")
+    for column in ("name", "title", "domain", "plugin", "features"):
         table.add_column(column)
     for row in rows:
-        table.add_row(row["name"], row["title"], row["domain"], ", ".join(row["features"]))
+        table.add_row(
+            *(escape(row[k]) for k in ("name", "title", "domain", "plugin")),
+            escape(", ".join(row["features"])),
+        )
     make_console().print(table)

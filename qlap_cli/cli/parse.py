@@ -33,11 +33,14 @@ def parse_command(
         ),
     ] = None,
     scenario: Annotated[
-        str,
+        str | None,
         typer.Option(
-            "--scenario", "-s", help="Scenario YAML (a path, or a built-in name like driving/c)."
+            "--scenario",
+            "-s",
+            help="Scenario YAML (a path, or a name from `qlap scenarios`); default driving/c "
+            "or QLAP_DEFAULT_SCENARIO.",
         ),
-    ] = ...,
+    ] = None,
     audio: Annotated[
         str | None,
         typer.Option("--audio", help="A recording (.wav) to transcribe and parse instead of TEXT."),
@@ -46,13 +49,23 @@ def parse_command(
         list[str] | None,
         typer.Option(
             "--dphi",
-            help="Feature change of the correction, NAME=VALUE; repeatable; others are 0.",
+            help="Feature change of the correction, NAME=VALUE; repeatable; others are 0. "
+            "Default: the scenario's example_correction (its first correction).",
         ),
     ] = None,
     weights: Annotated[
         list[str] | None,
         typer.Option(
             "--weights", help="Current weight NAME=VALUE; repeatable; default: the initial weights."
+        ),
+    ] = None,
+    methods: Annotated[
+        str | None,
+        typer.Option(
+            "--methods",
+            help="Comma-separated rules whose Δθ to show (default: every installed rule that "
+            "uses the words or ΔΦ; no-context, which reads the words a second time without "
+            "ΔΦ, only when named).",
         ),
     ] = None,
     backend: BackendOpt = None,
@@ -63,16 +76,28 @@ def parse_command(
     offline: OfflineOpt = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
 ) -> None:
-    """Interpret one utterance in a correction's context and show each rule's Δθ."""
-    from qlap_cli.explain import PARSE_METHODS, explain
+    """Interpret one utterance in a correction's context and show each rule's Δθ.
+
+    With no --scenario and no --dphi, `qlap parse "Steer clear of the cone."` reads the words
+    in scenario driving/c's first correction."""
+    from qlap_cli.explain import default_methods, explain
     from qlap_cli.interpreter import Interpreter
 
-    scn = assemble.scenario(scenario)
+    spec = scenario or assemble.default_scenario()
+    scn = assemble.scenario(spec)
     names = scn.feature_names
     changes = parse_assignments(dphi or [], names, "--dphi")
     current = parse_assignments(weights or [], names, "--weights")
     dphi_vec = np.array([changes.get(n, 0.0) for n in names])
+    source = "--dphi" if dphi else "none"
+    if not dphi and scn.example_correction is not None:
+        dphi_vec, source = scn.example_correction.copy(), "example_correction"
     theta = np.array([current.get(n, w) for n, w in zip(names, scn.initial_weights, strict=True)])
+    if methods is None:
+        registry = plugins.updaters()
+        rules = default_methods([registry.load(n) for n in registry.names()])
+    else:
+        rules = assemble.method_list(methods)
     audio_path = _audio_path(text, audio)
     lm = assemble.backend(
         scn, backend, **backend_settings(model, api_base, cache, no_cache, offline)
@@ -81,13 +106,32 @@ def parse_command(
         text = _transcribe(lm, audio_path)
         typer.echo(f"transcript: {text}", err=as_json)  # stdout stays pure JSON with --json
     interpreter = Interpreter(lm, scn.features, scn.environment)
-    registry = plugins.updaters()
-    updaters = {n: registry.get(n).load() for n in PARSE_METHODS if n in registry}
-    report = explain(scn, interpreter, updaters, text, dphi_vec, theta)
+    report = explain(scn, interpreter, {r.name: r for r in rules}, text, dphi_vec, theta)
+    report["context"] = {
+        "scenario": spec,
+        "scenario_given": scenario is not None,
+        "dphi_source": source,
+    }
     if as_json:
         echo_json(report)
     else:
         _print_parse(report)
+
+
+def _context_line(report: dict[str, Any]) -> str:
+    """Which scenario and which ΔΦ the reading used, and how to choose others."""
+    context = report["context"]
+    where = f"scenario {context['scenario']}"
+    if not context["scenario_given"]:
+        where += " (the default; choose with --scenario)"
+    source = context["dphi_source"]
+    if source == "example_correction":
+        what = "ΔΦ from its example_correction, the first correction of its own episode"
+    elif source == "none":
+        what = "ΔΦ = 0 (no --dphi given, and the scenario ships no example_correction)"
+    else:
+        what = "ΔΦ from --dphi (other features 0)"
+    return f"{where} · {what}"
 
 
 def _audio_path(text: str | None, audio: str | None):
@@ -120,12 +164,16 @@ def _transcribe(lm: Any, path) -> str:
 
 
 def _print_parse(report: dict[str, Any]) -> None:
+    from rich.markup import escape
     from rich.table import Table
 
     backend = report["backend"]["backend"]
     names = report["features"]
     console = make_console()
-    table = Table(title=f"“{report['utterance']}” — {report['scenario']}, backend {backend}")
+    console.print(escape(_context_line(report)))
+    table = Table(
+        title=escape(f"“{report['utterance']}” — {report['scenario']}, backend {backend}")
+    )
     table.add_column("feature", no_wrap=True)
     keys = {
         "ΔΦ": "dphi",

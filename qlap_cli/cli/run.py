@@ -25,7 +25,14 @@ from qlap_cli.progress import EpisodeProgress
 
 @user_errors
 def run_command(
-    scenario: Annotated[str, typer.Argument(help="Scenario YAML (a path, or a built-in name).")],
+    scenario: Annotated[
+        str | None,
+        typer.Argument(
+            help="Scenario YAML (a path, or a name from `qlap scenarios`); default driving/c "
+            "or QLAP_DEFAULT_SCENARIO.",
+            show_default=False,
+        ),
+    ] = None,
     method: Annotated[
         str, typer.Option("--method", "-m", help="Learning rule (see `qlap plugins`).")
     ] = "quicklap",
@@ -57,6 +64,9 @@ def run_command(
     the chosen rule learns."""
     from qlap_cli import outputs, runner
 
+    if scenario is None:
+        scenario = assemble.default_scenario()
+        typer.echo(f"no scenario given: running {scenario} (name one to choose another)", err=True)
     scn = assemble.scenario(scenario)
     upd = assemble.updater_option(method, "--method")
     lm = (

@@ -32,10 +32,12 @@ def sweep(
     out_dir: Path,
     *,
     executor: Executor,
+    force: bool = False,
     on_start: Callable[[int], None] | None = None,
     on_done: Callable[[Job, list[dict[str, Any]]], None] | None = None,
 ) -> SweepOutcome:
-    """Run the jobs not already done in ``out_dir/results.csv``, writing after each one.
+    """Run the jobs not already done in ``out_dir/results.csv`` (all of them with ``force``),
+    writing after each one.
 
     ``on_start(skipped)`` is told how many jobs were already done; ``on_done`` hears each
     finished job with its rows.
@@ -52,7 +54,7 @@ def sweep(
             for r in rows_of
         )
 
-    todo = [j for j in jobs if not done(j)]
+    todo = list(jobs) if force else [j for j in jobs if not done(j)]
     if on_start is not None:
         on_start(len(jobs) - len(todo))
     rows = dict(existing)

@@ -18,8 +18,10 @@ import yaml
 
 from qlap_cli.errors import QlapError
 
-# The authors' seed derivation (numpy legacy generator seeded 859), so --seeds 5 gives their five.
+# The authors' seed derivation (numpy legacy generator seeded 859): --seed-list paper gives
+# their five.
 PAPER_SEED_BASE = 859
+PAPER_SEED_COUNT = 5
 
 
 def paper_seeds(n: int) -> list[int]:
@@ -74,25 +76,32 @@ def plan(
     scenarios: Sequence[Any],
     methods: Sequence[Any],
     utterances: list[str] | None,
-    seeds: Sequence[int],
+    seeds: Sequence[int] | int,
     *,
     backend: str | None = None,
     model: str | None = None,
 ) -> list[Job]:
     """All episodes of a sweep, language-free rules once per (scenario, seed).
 
-    Each job carries a fingerprint of what its numbers depend on (the scenario file's bytes,
-    and for language rules the backend and model), so a rerun after an edit re-runs the
-    episodes it changed instead of keeping stale rows.
+    ``seeds`` is a list for every scenario, or a count N: each scenario's own seed and the
+    N − 1 after it. Each job carries a fingerprint of what its numbers depend on (the
+    scenario file's bytes, the code of qlap, the domain, the rule and the backend, the
+    plugins' versions, and for language rules the backend and model), so a rerun after an
+    edit re-runs the episodes it changed instead of keeping stale rows.
     """
+    from qlap_cli.provenance import code_fingerprint
+
     jobs = []
     for scn in scenarios:
         words = utterances if utterances is not None else list(scn.utterances)
         content = Path(scn.path).read_bytes() if scn.path else b""
-        lm = f"{backend or scn.llm.backend}:{model or scn.llm.model or ''}"
+        chosen = backend or scn.llm.backend
+        lm = f"{chosen}:{model or scn.llm.model or ''}"
+        own = [scn.seed + i for i in range(seeds)] if isinstance(seeds, int) else list(seeds)
         for upd in methods:
-            mark = _fingerprint(content, upd.name, lm if upd.uses_language else "")
-            for seed in seeds:
+            code = code_fingerprint(scn.domain, upd, chosen if upd.uses_language else None)
+            mark = _fingerprint(content, upd.name, lm if upd.uses_language else "", code)
+            for seed in own:
                 if upd.uses_language:
                     jobs += [
                         Job(scn.name, str(scn.path), upd.name, u, seed, (u,), mark) for u in words
@@ -104,7 +113,7 @@ def plan(
     return jobs
 
 
-def _fingerprint(content: bytes, method: str, backend: str) -> str:
+def _fingerprint(content: bytes, method: str, backend: str, code: str) -> str:
     digest = hashlib.sha256(content)
-    digest.update(f"\0{method}\0{backend}".encode())
+    digest.update(f"\0{method}\0{backend}\0{code}".encode())
     return digest.hexdigest()[:12]

@@ -47,6 +47,10 @@ learning:
 episode:
   steps: 440
   windows: [[45, 55], [85, 95], [125, 135], [165, 175]]
+# ΔΦ of the first correction of this scenario's own episode (seed 674346514, steps 45-55; the same
+# for every rule): what `qlap parse` reads the words in when given no --dphi.
+example_correction:
+  dphi: {speed_desirability: -0.00987164425973397, lane_alignment: -1.1233769970623086, off_road: -0.012151378989180728, cone_distance: 2.5181121292553765}
 llm:
   backend: mock
 simulation:

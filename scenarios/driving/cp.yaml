@@ -51,6 +51,10 @@ learning:
 episode:
   steps: 440
   windows: [[45, 55], [85, 95], [125, 135], [165, 175]]
+# ΔΦ of the first correction of this scenario's own episode (seed 674346514, steps 45-55; the same
+# for every rule): what `qlap parse` reads the words in when given no --dphi.
+example_correction:
+  dphi: {speed_desirability: -0.05132398068793975, lane_alignment: -1.4641215845743005, off_road: -0.026648546607736634, cone_distance: 2.597778481630259, puddle_distance: -3.1806456366395794}
 llm:
   backend: mock
 simulation:

@@ -57,6 +57,10 @@ learning:
 episode:
   steps: 440
   windows: [[45, 55], [85, 95], [125, 135], [165, 175]]
+# ΔΦ of the first correction of this scenario's own episode (seed 674346514, steps 45-55; the same
+# for every rule): what `qlap parse` reads the words in when given no --dphi.
+example_correction:
+  dphi: {speed_desirability: -0.01349585504914863, lane_alignment: -2.1488114059836345, off_road: -0.023030116673982803, cone_distance: 2.5770869152090636, car_distance: 0.0, puddle_distance: -0.5211322512296057}
 llm:
   backend: mock
 simulation:

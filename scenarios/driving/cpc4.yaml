@@ -55,6 +55,10 @@ learning:
 episode:
   steps: 440
   windows: [[45, 55], [85, 95], [125, 135], [165, 175]]
+# ΔΦ of the first correction of this scenario's own episode (seed 674346514, steps 45-55; the same
+# for every rule): what `qlap parse` reads the words in when given no --dphi.
+example_correction:
+  dphi: {speed_desirability: 0.3739153574239964, lane_alignment: -1.8875280528560499, off_road: 0.0, cone_distance: 1.190126366215317, car_distance: 0.0, puddle_distance: -0.14039934337751347}
 llm:
   backend: mock
 simulation:

@@ -1,7 +1,8 @@
 """Time the paper's whole driving grid with the mock backend, then print its table.
 
 4 scenarios × (pHRI once per seed + masked, language-only, QuickLAP, No-Context × 6
-utterances) × 5 seeds = 500 episodes. Usage: python benchmarks/bench_compare.py [--workers N]
+utterances) × the authors' 5 seeds (``--seed-list paper``) = 500 episodes.
+Usage: python benchmarks/bench_compare.py [--workers N] [--seeds N (the authors' first N)]
 """
 
 from __future__ import annotations
@@ -39,8 +40,8 @@ def main() -> None:
             "phri,masked,language-only,quicklap,no-context",
             "--utterances",
             "paper",
-            "--seeds",
-            str(args.seeds),
+            "--seed-list",
+            f"paper:{args.seeds}",
             "--backend",
             "mock",
             "--out",

@@ -124,14 +124,14 @@ def check_vector(values: Any, names: Sequence[str], *, who: str, what: str, fix:
     try:
         vector = np.asarray(values, dtype=float)
     except (TypeError, ValueError):
+        vector = None
+    if vector is None or vector.ndim != 1 or values is None:
+        shown = "None" if values is None else type(values).__name__
+        raise ContractError(f"{who}: {what} is {shown}, not a list of {len(names)} numbers; {fix}")
+    if len(vector) != len(names):
         raise ContractError(
-            f"{who}: {what} is {type(values).__name__}, not numbers; {fix}"
-        ) from None
-    if vector.shape != (len(names),):
-        size = vector.shape[0] if vector.ndim == 1 else f"shape {vector.shape}"
-        raise ContractError(
-            f"{who}: {what} has {size} values, but the scenario has {len(names)} features "
-            f"({', '.join(names)}); {fix}"
+            f"{who}: {what} has {len(vector)} values, but the scenario has {len(names)} "
+            f"features ({', '.join(names)}); {fix}"
         )
     finite = np.isfinite(vector)
     if not finite.all():

@@ -163,7 +163,8 @@ def run(
             if interp is None
             else {**interp.as_dict(names), "trace": jsonable(dict(interp.trace))}
         )
-        theta = theta + delta
+        with np.errstate(over="ignore"):  # an overflow is reported by the check, on one line
+            theta = theta + delta
         boundary.check_weights(updater, theta, names, index)
         return theta
 

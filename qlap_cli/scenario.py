@@ -179,7 +179,11 @@ def load_scenario(
     """
     path = Path(path)
     if not path.exists():
-        raise ScenarioError(path, None, "no such file; pass the path of a scenario .yaml")
+        raise ScenarioError(
+            path,
+            None,
+            "no such file; pass the path of a scenario .yaml or a name qlap scenarios lists",
+        )
     try:
         raw = yaml.safe_load(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as err:
@@ -235,7 +239,10 @@ def parse_scenario(
     if top.get("example_correction") is not None:
         block = v.mapping(top["example_correction"], "example_correction", ("dphi",))
         example = v.weight_vector(
-            v.required(block, "dphi", "example_correction"), names, "example_correction.dphi"
+            v.required(block, "dphi", "example_correction"),
+            names,
+            "example_correction.dphi",
+            complete=False,
         )
     return Scenario(
         path=path,
@@ -295,7 +302,10 @@ class _Validator(FieldReader):
             )
         return tuple(specs)
 
-    def weight_vector(self, value: Any, names: tuple[str, ...], name: str) -> np.ndarray:
+    def weight_vector(
+        self, value: Any, names: tuple[str, ...], name: str, *, complete: bool = True
+    ) -> np.ndarray:
+        """One number per feature; with ``complete=False`` a feature left out is 0."""
         if isinstance(value, Mapping):
             for key in value:
                 if key not in names:
@@ -303,9 +313,9 @@ class _Validator(FieldReader):
                         f"{name}.{key}", f"is not a feature of this scenario ({', '.join(names)})"
                     )
             missing = [n for n in names if n not in value]
-            if missing:
+            if missing and complete:
                 raise self.error(name, f"has no weight for {', '.join(missing)}")
-            items = [self.number(value[n], f"{name}.{n}") for n in names]
+            items = [self.number(value.get(n, 0.0), f"{name}.{n}") for n in names]
         elif isinstance(value, list):
             if len(value) != len(names):
                 raise self.error(

@@ -40,6 +40,17 @@ def test_paper_seeds_are_the_authors():
     assert compare.paper_seeds(5) == [674346514, 471280259, 690665480, 328398200, 995266854]
 
 
+def test_seeds_count_from_each_scenarios_seed_and_the_paper_preset_names_the_authors():
+    from qlap_cli import assemble
+    from qlap_cli.cli.compare import _seed_list
+
+    scn = assemble.scenario("driving/c")
+    jobs = compare.plan([scn], [assemble.updater("phri")], None, 3)
+    assert [j.seed for j in jobs] == [674346514, 674346515, 674346516]
+    assert _seed_list("paper") == compare.paper_seeds(5)
+    assert _seed_list("paper:2") == [674346514, 471280259]
+
+
 def test_grid_rows_summary_figures_and_resume(tmp_path):
     out = tmp_path / "out"
     args = [
@@ -144,6 +155,7 @@ def test_bad_flags_are_one_line(tmp_path):
         (["--methods", "phri", "--utterances", "nope.txt"], "--utterances nope.txt: no such file"),
         (["--methods", "phri", "--seeds", "2", "--seed-list", "1,2"], "either --seeds"),
         (["--methods", "phri", "--seed-list", "1,x"], "--seed-list '1,x'"),
+        (["--methods", "phri", "--seed-list", "paper:x"], "--seed-list 'paper:x': paper:N"),
     ]
     for extra, message in cases:
         result = runner.invoke(app, ["compare", "driving/c", *extra, "--out", str(tmp_path / "o")])

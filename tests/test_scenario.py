@@ -76,6 +76,12 @@ def _broken(tmp_path, edit):
         (lambda r: r["learning"].update(k="x"), "learning.k", "must be a number"),
         (lambda r: r["episode"].update(windows=[[45, 440]]), "episode.windows[0]", "ends at step"),
         (lambda r: r["features"][1].update(hazard="yes"), "features[1].hazard", "true or false"),
+        (
+            lambda r: r["example_correction"]["dphi"].update(cone=1.0),
+            "example_correction.dphi.cone",
+            "not a feature",
+        ),
+        (lambda r: r.update(example_correction={"dphi": 2}), "example_correction.dphi", "map"),
     ],
 )
 def test_bad_values_name_file_and_field(tmp_path, edit, field, fix):
@@ -85,6 +91,13 @@ def test_bad_values_name_file_and_field(tmp_path, edit, field, fix):
     assert message.startswith(f"{tmp_path / 'broken.yaml'}: {field}: ")
     assert fix in message
     assert "\n" not in message
+
+
+def test_an_example_correction_may_leave_features_out(tmp_path):
+    scn = assemble.scenario(
+        _broken(tmp_path, lambda r: r.update(example_correction={"dphi": {"off_road": -1}}))
+    )
+    np.testing.assert_array_equal(scn.example_correction, [0.0, 0.0, -1.0, 0.0])
 
 
 def test_missing_file_and_bad_yaml(tmp_path):

@@ -1,15 +1,24 @@
-"""A minimal third-party qlap plugin: one learning rule and one language backend."""
+"""A minimal third-party qlap plugin: two learning rules and one language backend."""
 
 import numpy as np
 
-from qlap_cli import hookimpl
+from qlap_cli import hookimpl, rules
 from qlap_cli.backends import LanguageBackend, StageResult
-from qlap_cli.updaters import Updater
+from qlap_cli.updaters import Param, Updater
 
 
 def _signed_step(inputs):
     """Move every weight one unit in the direction of its feature change."""
     return np.sign(inputs.dphi)
+
+
+#: QuickLAP's update times ``learning.damping`` (0.5 unless the scenario sets it, at most 1).
+DAMPED = rules.scaled(
+    "quicklap",
+    Param("damping", 0.5, low=0.0, high=1.0, description="fraction of QuickLAP's step"),
+    name="damped-quicklap",
+    description="QuickLAP's Δθ times learning.damping",
+)
 
 
 class EverythingMatters(LanguageBackend):
@@ -31,6 +40,7 @@ class EverythingMatters(LanguageBackend):
 @hookimpl
 def register_updaters(register):
     register("signed-step", Updater("signed-step", _signed_step), description="Δθ = sign(ΔΦ)")
+    register(DAMPED.name, DAMPED, description=DAMPED.description)
 
 
 @hookimpl

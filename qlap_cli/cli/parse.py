@@ -170,7 +170,7 @@ def _print_parse(report: dict[str, Any]) -> None:
     backend = report["backend"]["backend"]
     names = report["features"]
     console = make_console()
-    console.print(escape(_context_line(report)))
+    console.print(escape(_context_line(report)), soft_wrap=True)
     table = Table(
         title=escape(f"“{report['utterance']}” — {report['scenario']}, backend {backend}")
     )

@@ -143,6 +143,7 @@ def test_unknown_feature_is_an_error_but_car_distance_without_cars_is_constant_o
     }
     for v in data["weights"].values():
         del v["cone_distance"]
+    del data["example_correction"]
     with pytest.raises(ScenarioError) as err:
         build(data)
     assert err.value.field == "features[3].name" and "cone_distance" in str(err.value)

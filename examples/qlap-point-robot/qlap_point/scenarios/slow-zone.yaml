@@ -34,6 +34,11 @@ learning:
 episode:
   steps: 100
   windows: [[15, 27], [50, 62]]
+# ΔΦ of the first correction of this scenario's own episode (seed 7, steps 15-27), what
+# `qlap parse` reads words in when given no --dphi: `qlap run point/slow-zone --json` prints it first
+# in dphi_per_update.
+example_correction:
+  dphi: {progress: -1.839309609260594, path: -1.8398778478679354, obstacle_clearance: 3.1733730418523933, zone_clearance: 0.0}
 simulation:
   dt: 0.1
   max_speed: 1.0

@@ -56,10 +56,10 @@ def scenario(spec: str | Path) -> Scenario:
     registry = plugins.domains()
 
     def features_of(name: str) -> tuple[str, ...] | None:
-        if name not in registry:
-            choices = ", ".join(registry.names()) or "none installed"
-            raise ValueError(f"unknown domain '{name}'; choose from {choices}")
-        return registry.get(name).meta.get("features")
+        try:
+            return registry.get(name).meta.get("features")
+        except PluginError as err:
+            raise ValueError(str(err)) from None
 
     return load_scenario(
         resolve_scenario_path(spec), domain_features=features_of, rules=rule_catalog()

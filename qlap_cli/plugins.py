@@ -126,11 +126,11 @@ def load_plugins() -> pluggy.PluginManager:
     _loaded = True
     for name in DEFAULT_PLUGINS:
         if pm.get_plugin(name) is None:
-            info = PluginInfo(name, True, "qlap", __version__, "", name)
-            _add(name, lambda name=name: importlib.import_module(name), info)
+            about = PluginInfo(name, True, "qlap", __version__, "", name)
+            _add(name, lambda name=name: importlib.import_module(name), about)
     if not getattr(sys, "_called_from_test", False):
-        for ep, info in _chosen_entry_points(os.environ.get("QLAP_LOAD_PLUGINS")):
-            _add(ep.name, ep.load, info)
+        for ep, about in _chosen_entry_points(os.environ.get("QLAP_LOAD_PLUGINS")):
+            _add(ep.name, ep.load, about)
     return pm
 
 
@@ -141,7 +141,7 @@ def _chosen_entry_points(allowed: str | None) -> list[tuple[Any, PluginInfo]]:
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         dist = getattr(ep, "dist", None)
         dist_name = dist.name if dist is not None else None
-        info = PluginInfo(
+        about = PluginInfo(
             name=ep.name,
             builtin=False,
             distribution=dist_name,
@@ -149,21 +149,21 @@ def _chosen_entry_points(allowed: str | None) -> list[tuple[Any, PluginInfo]]:
             description=(dist.metadata.get("Summary") or "") if dist is not None else "",
             module=ep.module,
         )
-        found.setdefault((ep.name, dist_name), (ep, info))
+        found.setdefault((ep.name, dist_name), (ep, about))
     if allowed is None:
         return list(found.values())
     wanted = {_normal(n) for n in allowed.split(",") if n.strip()}
     known = {_normal(n) for n in (*DEFAULT_PLUGINS, "qlap")}
     chosen = []
-    for ep, info in found.values():
-        names = {_normal(ep.name), _normal(info.distribution or "")}
+    for ep, about in found.values():
+        names = {_normal(ep.name), _normal(about.distribution or "")}
         if names & wanted:
-            chosen.append((ep, info))
+            chosen.append((ep, about))
             known |= names
     unknown = sorted(wanted - known)
     if unknown:
         installed = (
-            ", ".join(f"{ep.name} ({info.distribution})" for ep, info in found.values()) or "none"
+            ", ".join(f"{ep.name} ({about.distribution})" for ep, about in found.values()) or "none"
         )
         raise QlapError(
             f"QLAP_LOAD_PLUGINS names {', '.join(unknown)}, which is no installed qlap plugin "
@@ -177,27 +177,29 @@ def _normal(name: str) -> str:
     return re.sub(r"[-_.]+", "-", name.strip()).lower()
 
 
-def _add(name: str, load: Callable[[], Any], info: PluginInfo) -> None:
+def _add(name: str, load: Callable[[], Any], about: PluginInfo) -> None:
     """Import and register one plugin; on any failure skip it with a warning."""
     if pm.get_plugin(name) is not None:
-        _skip_unloaded(info, f"its name clashes with plugin '{name}' already loaded")
+        # Two distributions with one plugin name: list the second apart from the first.
+        about = replace(about, name=f"{name}@{about.distribution}")
+        _skip_unloaded(about, f"its name clashes with plugin '{name}' already loaded")
         return
     try:
         plugin = load()
     except Exception as err:  # noqa: BLE001 - a plugin that fails to import is skipped
-        _skip_unloaded(info, f"it does not import ({type(err).__name__}: {_one_line(err)})")
+        _skip_unloaded(about, f"it does not import ({type(err).__name__}: {_one_line(err)})")
         return
     try:
         pm.register(plugin, name=name)
     except (pluggy.PluginValidationError, ValueError) as err:
-        _skip_unloaded(info, _one_line(err))
+        _skip_unloaded(about, _one_line(err))
         return
-    _infos[name] = info if info.description else replace(info, description=_summary(plugin))
+    _infos[name] = about if about.description else replace(about, description=_summary(plugin))
 
 
-def _skip_unloaded(info: PluginInfo, reason: str) -> None:
-    _not_loaded[info.name] = (info, reason)
-    warn(f"{plugin_label(info.name, info)} skipped: {reason}")
+def _skip_unloaded(about: PluginInfo, reason: str) -> None:
+    _not_loaded[about.name] = (about, reason)
+    warn(f"{plugin_label(about.name, about)} skipped: {reason}")
 
 
 def warn(message: str) -> None:

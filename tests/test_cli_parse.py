@@ -105,6 +105,21 @@ def test_weights_default_to_the_initial_ones_and_can_be_set():
     assert out["weights"]["cone_distance"] == 7.0
 
 
+def test_the_rules_shown_by_default_and_on_request():
+    out = parse_json("Be careful.")
+    # Every rule that uses the words or ΔΦ; oracle uses neither, no-context only when named.
+    assert list(out["delta"]) == [
+        "phri",
+        "masked",
+        "language-only",
+        "quicklap",
+        "quicklap-reference",
+    ]
+    assert "no_context" not in out
+    out = parse_json("Be careful.", "--methods", "no-context,phri")
+    assert list(out["delta"]) == ["no-context", "phri"] and "no_context" in out
+
+
 def test_table_output_names_every_feature():
     result = parse("Steer clear of the cone.", "--scenario", "driving/c", *C_CORRECTION)
     assert result.exit_code == 0, result.output
@@ -136,6 +151,8 @@ def test_table_output_names_every_feature():
             ["--scenario", "driving/c", "--backend", "gpt-9"],
             "error: --backend: unknown language backend 'gpt-9'",
         ),
+        (["--methods", "quicklap,telepathy"], "error: --methods: unknown updater 'telepathy'"),
+        (["--methods", ","], "error: --methods is empty"),
     ],
 )
 def test_bad_input_is_one_line(args, message):

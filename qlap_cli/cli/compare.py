@@ -28,8 +28,9 @@ def compare_command(
     scenarios: Annotated[
         list[str] | None,
         typer.Argument(
-            help="Scenario YAML files (paths or names from `qlap scenarios`); default: qlap's "
-            "driving scenarios C, CP, CPC-3 and CPC-4.",
+            help="Scenario YAML files (paths or names from `qlap scenarios`); default: every "
+            "scenario qlap ships for the default scenario's domain (driving: C, CP, CPC-3, "
+            "CPC-4).",
             show_default=False,
         ),
     ] = None,

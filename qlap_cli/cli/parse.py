@@ -94,8 +94,7 @@ def parse_command(
         dphi_vec, source = scn.example_correction.copy(), "example_correction"
     theta = np.array([current.get(n, w) for n, w in zip(names, scn.initial_weights, strict=True)])
     if methods is None:
-        registry = plugins.updaters()
-        rules = default_methods([registry.load(n) for n in registry.names()])
+        rules = default_methods(_loadable_rules())
     else:
         rules = assemble.method_list(methods)
     audio_path = _audio_path(text, audio)
@@ -116,6 +115,18 @@ def parse_command(
         echo_json(report)
     else:
         _print_parse(report)
+
+
+def _loadable_rules() -> list[Any]:
+    """Every installed rule; one whose code does not load is left out with a warning."""
+    registry = plugins.updaters()
+    out = []
+    for name in registry.names():
+        try:
+            out.append(registry.load(name))
+        except QlapError as err:
+            plugins.warn(f"{err}; it is left out of this table")
+    return out
 
 
 def _context_line(report: dict[str, Any]) -> str:

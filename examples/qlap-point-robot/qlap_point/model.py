@@ -15,16 +15,13 @@ import numpy as np
 
 from qlap_cli.fields import FieldReader
 
-SIMULATION_KEYS = (
-    "dt",
-    "max_speed",
-    "start",
-    "path_half_width",
-    "clearance",
-    "obstacle",
-    "slow_zone",
-    "planner",
-)
+#: The sub-blocks of ``simulation:`` and their keys.
+BLOCKS = {
+    "obstacle": ("centre", "radius", "jitter"),
+    "slow_zone": ("x", "y", "speed_factor"),
+    "planner": ("horizon", "headings", "max_turn_deg"),
+}
+SIMULATION_KEYS = ("dt", "max_speed", "start", "path_half_width", "clearance", *BLOCKS)
 
 
 @dataclass(frozen=True)
@@ -63,54 +60,40 @@ def parse_settings(raw: Any, error: Callable[[str | None, str], Exception]) -> S
     """Read ``simulation:``; a bad value raises ``error(field, message)`` (one line)."""
     read = FieldReader(error)
     sim = read.mapping(raw, "simulation", SIMULATION_KEYS)
-    obstacle = read.mapping(
-        sim.get("obstacle", {}), "simulation.obstacle", ("centre", "radius", "jitter")
-    )
-    zone = read.mapping(
-        sim.get("slow_zone", {}), "simulation.slow_zone", ("x", "y", "speed_factor")
-    )
-    planner = read.mapping(
-        sim.get("planner", {}), "simulation.planner", ("horizon", "headings", "max_turn_deg")
-    )
-    zone_x = read.numbers(zone.get("x", [6.0, 8.0]), "simulation.slow_zone.x", 2, "[from, to]")
-    zone_y = read.numbers(zone.get("y", [-1.5, 0.25]), "simulation.slow_zone.y", 2, "[from, to]")
-    for name, (lo, hi) in (("x", zone_x), ("y", zone_y)):
-        if lo >= hi:
-            raise error(
-                f"simulation.slow_zone.{name}", f"must be [from, to] with from < to, not {[lo, hi]}"
-            )
-    turn = np.radians(
-        read.number(
-            planner.get("max_turn_deg", 75.0), "simulation.planner.max_turn_deg", positive=True
-        )
-    )
-    count = read.integer(planner.get("headings", 15), "simulation.planner.headings", minimum=1)
+    blocks = {"": sim}
+    for name, keys in BLOCKS.items():
+        blocks[name] = read.mapping(sim.get(name, {}), f"simulation.{name}", keys)
+
+    def value(path: str, default: Any) -> tuple[Any, str]:
+        block, _, key = path.rpartition(".")
+        return blocks[block].get(key, default), f"simulation.{path}"
+
+    def number(path: str, default: float, **limits: Any) -> float:
+        return read.number(*value(path, default), **limits)
+
+    def pair(path: str, default: list[float], shape: str, ordered: bool = False) -> tuple:
+        lo, hi = read.numbers(*value(path, default), 2, shape)
+        if ordered and lo >= hi:
+            raise error(f"simulation.{path}", f"must be {shape} with from < to, not {[lo, hi]}")
+        return lo, hi
+
+    turn = np.radians(number("planner.max_turn_deg", 75.0, positive=True))
+    count = read.integer(*value("planner.headings", 15), minimum=1)
     layout = Layout(
-        dt=read.number(sim.get("dt", 0.1), "simulation.dt", positive=True),
-        max_speed=read.number(sim.get("max_speed", 1.0), "simulation.max_speed", positive=True),
-        start=tuple(read.numbers(sim.get("start", [0.0, 0.0]), "simulation.start", 2, "[x, y]")),
-        path_half_width=read.number(
-            sim.get("path_half_width", 1.0), "simulation.path_half_width", positive=True
-        ),
-        clearance=read.number(sim.get("clearance", 0.5), "simulation.clearance", positive=True),
-        obstacle=tuple(
-            read.numbers(
-                obstacle.get("centre", [3.0, 0.1]), "simulation.obstacle.centre", 2, "[x, y]"
-            )
-        ),
-        radius=read.number(
-            obstacle.get("radius", 0.35), "simulation.obstacle.radius", positive=True
-        ),
-        zone_x=tuple(zone_x),
-        zone_y=tuple(zone_y),
-        speed_factor=read.number(
-            zone.get("speed_factor", 0.3), "simulation.slow_zone.speed_factor", positive=True
-        ),
-        horizon=read.integer(planner.get("horizon", 10), "simulation.planner.horizon", minimum=1),
+        dt=number("dt", 0.1, positive=True),
+        max_speed=number("max_speed", 1.0, positive=True),
+        start=pair("start", [0.0, 0.0], "[x, y]"),
+        path_half_width=number("path_half_width", 1.0, positive=True),
+        clearance=number("clearance", 0.5, positive=True),
+        obstacle=pair("obstacle.centre", [3.0, 0.1], "[x, y]"),
+        radius=number("obstacle.radius", 0.35, positive=True),
+        zone_x=pair("slow_zone.x", [6.0, 8.0], "[from, to]", ordered=True),
+        zone_y=pair("slow_zone.y", [-1.5, 0.25], "[from, to]", ordered=True),
+        speed_factor=number("slow_zone.speed_factor", 0.3, positive=True),
+        horizon=read.integer(*value("planner.horizon", 10), minimum=1),
         headings=np.linspace(-turn, turn, count) if count > 1 else np.zeros(1),
     )
-    jitter = read.number(obstacle.get("jitter", 0.1), "simulation.obstacle.jitter", minimum=0.0)
-    return Settings(layout, jitter)
+    return Settings(layout, number("obstacle.jitter", 0.1, minimum=0.0))
 
 
 def in_zone(layout: Layout, x: np.ndarray, y: np.ndarray) -> np.ndarray:

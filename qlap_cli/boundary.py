@@ -168,7 +168,7 @@ def check_dphi(domain: Any, dphi: np.ndarray, names: Sequence[str], index: int) 
     check_vector(
         dphi,
         names,
-        who=getattr(domain, "label", f"domain {type(domain).__name__}"),
+        who=domain.label if isinstance(domain, CheckedDomain) else type(domain).__name__,
         what=f"ΔΦ of correction {index + 1} (features() summed over its steps)",
         fix="keep features() bounded, e.g. within [-1, 1]",
     )

@@ -153,6 +153,7 @@ def test_a_domain_crash_names_the_method_and_the_line(tmp_path):
     assert line.endswith(f"test_plugin_boundary.py:{crash_line}); fix the domain")
 
 
+@pytest.mark.filterwarnings("ignore:overflow:RuntimeWarning")  # huge-rule's, in the planner
 @pytest.mark.parametrize(
     ("rule", "message"),
     [

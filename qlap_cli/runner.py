@@ -2,7 +2,8 @@
 
 The runner joins the generic episode loop, the interpreter and an updater. A language reply
 that fails validation never stops an episode: that correction falls back to the physical-only
-step α·ΔΦ and the reason is recorded.
+step α·ΔΦ and the reason is recorded. A non-finite ΔΦ, Δθ or θ does stop it, with a
+:class:`~qlap_cli.errors.ContractError` naming the plugin at fault (:mod:`qlap_cli.boundary`).
 """
 
 from __future__ import annotations
@@ -14,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli import metrics
+from qlap_cli import boundary, metrics
 from qlap_cli.backends import LanguageBackend
 from qlap_cli.episode import Correction, Episode, Moment, Person, SimulatedExpert, run_episode
 from qlap_cli.errors import BackendError, InterpretationError
@@ -131,8 +132,9 @@ def apply_rule(
 ) -> Update:
     """``theta`` after ``updater`` learns from ``correction``.
 
-    A rule that uses language but gets no words, a reply that fails validation and a
-    non-finite step all fall back to the physical-only step α·ΔΦ, with the reason recorded.
+    A rule that uses language but gets no words, and a reply that fails validation, fall back
+    to the physical-only step α·ΔΦ with the reason recorded; a rule's broken Δθ or weights
+    are a :class:`~qlap_cli.errors.ContractError` (see :mod:`qlap_cli.boundary`).
     """
     dphi = correction.dphi
     interp = None
@@ -149,18 +151,16 @@ def apply_rule(
             except (InterpretationError, BackendError) as err:
                 reason = str(err)
                 failed_trace = getattr(err, "trace", {})
+    names = scn.feature_names
     if reason is None:
-        delta = updater.delta(
-            UpdateInputs(
-                theta=theta,
-                dphi=dphi,
-                interpretation=interp,
-                params=scn.learning,
-                ground_truth=scn.ground_truth,
-            )
+        inputs = UpdateInputs(
+            theta=theta,
+            dphi=dphi,
+            interpretation=interp,
+            params=scn.learning,
+            ground_truth=scn.ground_truth,
         )
-        if not np.all(np.isfinite(delta)):
-            reason = f"the {updater.name} update was not finite"
+        delta = boundary.rule_delta(updater, inputs, names, correction.index)
     fallback = None
     if reason is not None:
         delta = scn.learning.alpha * dphi
@@ -169,8 +169,11 @@ def apply_rule(
             fallback["trace"] = jsonable(failed_trace)
     record = None
     if interp is not None:
-        record = {**interp.as_dict(scn.feature_names), "trace": jsonable(dict(interp.trace))}
-    return Update(correction, theta.copy(), theta + delta, record, fallback)
+        record = {**interp.as_dict(names), "trace": jsonable(dict(interp.trace))}
+    with np.errstate(over="ignore"):  # an overflow is reported by the check, on one line
+        after = theta + delta
+    boundary.check_weights(updater, after, names, correction.index)
+    return Update(correction, theta.copy(), after, record, fallback)
 
 
 def run(
@@ -209,6 +212,7 @@ def run(
     fallbacks: list[dict[str, Any]] = []
 
     def update(correction: Correction, theta: np.ndarray) -> np.ndarray:
+        boundary.check_dphi(domain, correction.dphi, scn.feature_names, correction.index)
         done = apply_rule(scn, updater, correction, theta, interpret)
         interpretations.append(done.interpretation)
         if done.fallback is not None:

@@ -342,3 +342,32 @@ def test_speech_without_sounddevice_names_the_extra(tmp_path, monkeypatch, dummy
         "error: --speech needs the 'sounddevice' package, which is not installed: "
         'run pip install -e ".[speech]"\n'
     )
+
+
+@pytest.mark.parametrize(
+    ("module", "message"),
+    [
+        (
+            "raise OSError('PortAudio library not found')",
+            "--speech: sounddevice needs the PortAudio library; install it",
+        ),
+        (
+            "def check_input_settings(**kw):\n    raise RuntimeError('Error querying device -1')",
+            "--speech: no usable microphone (Error querying device -1)",
+        ),
+    ],
+)
+def test_speech_without_portaudio_or_a_microphone_is_one_line(
+    tmp_path, monkeypatch, module, message
+):
+    (tmp_path / "sounddevice.py").write_text(module + "\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "sounddevice", raising=False)
+
+    class Whisper:
+        def transcribe(self, path):
+            return "unused"
+
+    with pytest.raises(QlapError) as err:
+        speech.PushToTalk.open(Whisper(), tmp_path)
+    assert str(err.value).startswith(message)

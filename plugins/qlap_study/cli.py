@@ -58,8 +58,8 @@ JoystickAxesOpt = Annotated[
     str | None,
     typer.Option(
         "--joystick-axes",
-        help="Joystick axes as NAME=[-]INDEX[p]: default right=0,forward=-1 (a gamepad); "
-        "a wheel with pedals: right=0,gas=2p,brake=3p (p: a pedal, released at +1).",
+        help="Joystick axes, NAME=INDEX (-INDEX inverts, INDEXp is a pedal released at +1): "
+        "default right=0,forward=-1 (a gamepad); a wheel with pedals: right=0,gas=2p,brake=3p.",
     ),
 ]
 

@@ -1,10 +1,11 @@
 """Time the paper's whole driving grid with the mock backend, then print its table.
 
 4 scenarios × (pHRI once per seed + masked, language-only, QuickLAP, No-Context × 6
-utterances) × 5 seeds = 500 episodes, as one ``qlap compare`` command: process start-up,
-imports, workers and result files included.
+utterances) × the authors' 5 seeds (``--seed-list paper:5``) = 500 episodes, as one
+``qlap compare`` command: process start-up, imports, workers and result files included.
 
-    python benchmarks/bench_compare.py [--workers N] [--seeds 5] [--executor ray] [--json]
+    python benchmarks/bench_compare.py [--workers N] [--seeds N (the authors' first N)]
+                                       [--executor ray] [--json]
 """
 
 from __future__ import annotations
@@ -42,8 +43,8 @@ def run_grid(
             "phri,masked,language-only,quicklap,no-context",
             "--utterances",
             "paper",
-            "--seeds",
-            str(seeds),
+            "--seed-list",
+            f"paper:{seeds}",
             "--backend",
             "mock",
             "--out",

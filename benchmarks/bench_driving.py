@@ -4,7 +4,9 @@
 
 Prints the best and the mean wall time over ``--repeat`` episodes (after one that loads the
 compiled planner), plus the final NMSE as a sanity check (the authors' numbers: C 0.6923,
-CP 0.5955, CPC-3 0.4496, CPC-4 0.3189).
+CP 0.5955, CPC-3 0.4496, CPC-4 0.3189), and the best time with the plugin-boundary checks
+every command runs with (``checked s``: every ``features()`` and ``plan()`` answer checked for
+shape and finiteness).
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ from pathlib import Path
 import numpy as np
 
 from qlap_cli import assemble, runner
+from qlap_cli.boundary import DOMAIN_METHODS, CheckedDomain
 from qlap_cli.metrics import nmse
 from qlap_cli.scenario import load_scenario
 from qlap_driving.domain import DrivingDomain
@@ -27,21 +30,31 @@ SEED = 674346514
 
 
 def measure(name: str, repeat: int, optimizer: str | None = None) -> dict[str, float | str]:
-    """Best and mean seconds of ``repeat`` episodes of scenario ``name``, and the NMSE."""
+    """Best and mean seconds of ``repeat`` episodes of scenario ``name`` (bare and checked),
+    the NMSE, and the seconds the checks add to one episode."""
     scn = load_scenario(SCENARIOS / f"{name}.yaml")
     domain = DrivingDomain.from_scenario(scn)
     if optimizer:
         planner = replace(domain.config.planner, optimizer=optimizer)
         domain = DrivingDomain(replace(domain.config, planner=planner), scn.feature_names)
     phri = assemble.updater("phri")
+    checked = CheckedDomain(domain, scn.feature_names, "domain 'driving'")
     runner.run(scn, domain, phri, None, seed=SEED)  # loads the compiled code
-    times = []
+    times, checked_times = [], []
     for _ in range(repeat):
-        start = time.perf_counter()
-        result = runner.run(scn, domain, phri, None, seed=SEED)
-        times.append(time.perf_counter() - start)
-    error = nmse(result.final_weights, scn.ground_truth)
-    return {"scenario": scn.name, "best": min(times), "mean": float(np.mean(times)), "nmse": error}
+        # Interleaved, so both see the same machine load.
+        for dom, into in ((domain, times), (checked, checked_times)):
+            start = time.perf_counter()
+            result = runner.run(scn, dom, phri, None, seed=SEED)
+            into.append(time.perf_counter() - start)
+    return {
+        "scenario": scn.name,
+        "best": min(times),
+        "mean": float(np.mean(times)),
+        "nmse": nmse(result.final_weights, scn.ground_truth),
+        "checked": min(checked_times),
+        "checks": _check_cost(domain, checked, scn, phri),
+    }
 
 
 def main() -> None:
@@ -55,9 +68,64 @@ def main() -> None:
     if args.json:
         print(json.dumps(results))
         return
-    print(f"{'scenario':<9} {'best s':>7} {'mean s':>7} {'NMSE':>7}")
+    print(
+        f"{'scenario':<9} {'best s':>7} {'mean s':>7} {'NMSE':>7} {'checked s':>9} "
+        f"{'checks ms':>9} {'share':>6}"
+    )
     for r in results:
-        print(f"{r['scenario']:<9} {r['best']:7.3f} {r['mean']:7.3f} {r['nmse']:7.4f}")
+        print(
+            f"{r['scenario']:<9} {r['best']:7.3f} {r['mean']:7.3f} {r['nmse']:7.4f} "
+            f"{r['checked']:9.3f} {1e3 * r['checks']:8.2f} {100 * r['checks'] / r['best']:6.2f}%"
+        )
+
+
+def _check_cost(domain, checked, scn, phri) -> float:
+    """Seconds the checks add to one episode: the wrapper's own cost per call (measured on a
+    domain that answers instantly with this episode's real values), times the calls an
+    episode makes."""
+    counts: dict[str, int] = {}
+
+    class Counting:
+        def __getattr__(self, name):
+            counts[name] = counts.get(name, 0) + 1
+            return getattr(domain, name)
+
+    runner.run(scn, Counting(), phri, None, seed=SEED)
+    world = domain.reset(SEED)
+    answers = {
+        "features": domain.features(world),
+        "plan": domain.plan(world, scn.initial_weights, role="robot"),
+        "describe": domain.describe(world),
+    }
+
+    class Instant:
+        def __getattr__(self, name):
+            value = answers.get(name, world)
+            return lambda *args, **kwargs: value
+
+    stub = Instant()
+    wrapped = CheckedDomain(stub, scn.feature_names, "stub")
+    control = answers["plan"]
+    arguments = {
+        "plan": ((world, scn.initial_weights), {"role": "robot"}),
+        "step": ((world, control), {}),
+        "step_ego": ((world, control), {}),
+        "with_ego": ((world, world), {}),
+        "reset": ((SEED,), {}),
+    }
+    extra = 0.0
+    for name in DOMAIN_METHODS:
+        n = counts.get(name, 0)
+        args, kwargs = arguments.get(name, ((world,), {}))
+        costs = []
+        for dom in (stub, wrapped):
+            method = getattr(dom, name)
+            start = time.perf_counter()
+            for _ in range(20_000):
+                method(*args, **kwargs)
+            costs.append((time.perf_counter() - start) / 20_000)
+        extra += (costs[1] - costs[0]) * n
+    return extra
 
 
 if __name__ == "__main__":

@@ -3,11 +3,12 @@
     python benchmarks/bench_llm_scale.py [--seeds 5] [--json]
 
 Runs the four driving scenarios' language methods (masked, language-only, QuickLAP,
-No-Context; 6 utterances × ``--seeds`` seeds) against the tests' loopback OpenAI-compatible
-server, three times: without the reply cache (every call reaches the server: how many calls
-an episode makes and how long the prompts are), with an empty cache (how many are distinct),
-and again with that cache (how many a rerun makes). Then one short sweep against a server
-that sleeps 0.3 s per call, to read the memory of the processes holding episodes in flight.
+No-Context; 6 utterances × the authors' first ``--seeds`` seeds) against the tests' loopback
+OpenAI-compatible server, three times: without the reply cache (every call reaches the
+server: how many calls an episode makes and how long the prompts are), with an empty cache
+(how many are distinct), and again with that cache (how many a rerun makes). Then one short
+sweep against a server that sleeps 0.3 s per call, to read the memory of the processes
+holding episodes in flight.
 Tokens are counted with litellm's gpt-4o tokenizer; prices come from litellm's own price
 table, which can be out of date: check the provider's page before relying on them.
 """
@@ -39,7 +40,7 @@ MODEL = "gpt-4o"
 def compare(scenario: Path, server: FakeOpenAI, seeds: int, *cache: str, concurrency=8) -> None:
     with tempfile.TemporaryDirectory() as out:
         cmd = [sys.executable, "-m", "qlap_cli", "compare", str(scenario), "--methods", METHODS]
-        cmd += ["--seeds", str(seeds), "--backend", "local", "--model", MODEL]
+        cmd += ["--seed-list", f"paper:{seeds}", "--backend", "local", "--model", MODEL]
         cmd += ["--api-base", server.url, "--out", out, "--max-concurrency", str(concurrency)]
         done = subprocess.run([*cmd, *cache], capture_output=True, text=True)
     if done.returncode != 0:

@@ -38,7 +38,7 @@ def sweep() -> tuple[float, dict]:
     """Wall seconds of the README's two-block sweep, and its summary."""
     with tempfile.TemporaryDirectory() as tmp:
         cmd = [sys.executable, "-m", "qlap_cli", "compare", str(SCENARIO), "--methods"]
-        cmd += [",".join(METHODS), "--utterances", "paper", "--seeds", "5", "--out", tmp]
+        cmd += [",".join(METHODS), "--utterances", "paper", "--seed-list", "paper", "--out", tmp]
         started = time.perf_counter()
         done = subprocess.run([*cmd, "--json"], capture_output=True, text=True)
         wall = time.perf_counter() - started

@@ -1,5 +1,8 @@
 """The README's performance table, measured: each row runs one of the bench scripts.
 
+The play-window rows come from ``bench_play.py`` (run it separately); every other row is
+printed here.
+
     python benchmarks/performance_table.py [--before REV] [--robosuite-sweep] [--repeat 5]
 
 ``--before REV`` also times the driving episode and its split on an older revision (extracted
@@ -111,6 +114,17 @@ def main() -> None:
             "where a CPC-4 episode's time goes (robot/expert MPC, world, features, loop)",
             f"{split['wall'] * 1e3:.0f} ms: {shares(split)}{was_split}",
             "`bench_driving_split.py`",
+        )
+    )
+    checks = [e["checks"] for e in episodes]
+    share = max(e["checks"] / e["checked"] for e in episodes)
+    rows.append(
+        (
+            "the same episodes as every command runs them: plugin-boundary checks on (shape "
+            "and finiteness of every `features()`/`plan()` answer)",
+            f"{ms_range([e['checked'] for e in episodes])} best; the checks themselves "
+            f"{ms_range(checks)} of an episode (up to {share:.0%})",
+            "`bench_driving.py` (`checked s`, `checks ms`)",
         )
     )
     rows.append(

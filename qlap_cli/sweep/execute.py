@@ -1,4 +1,4 @@
-"""Running a sweep: the jobs not yet done, in parallel, each finished one written at once.
+"""Running a sweep: the jobs not yet done, in parallel, their rows written as they finish.
 
 A rerun skips jobs whose rows are ``ok`` with the same fingerprint, so an interrupted sweep
 resumes where it stopped.
@@ -33,11 +33,13 @@ def sweep(
     out_dir: Path,
     *,
     executor: Executor,
+    force: bool = False,
     in_flight: int | None = None,
     on_start: Callable[[int], None] | None = None,
     on_done: Callable[[Job, list[dict[str, Any]]], None] | None = None,
 ) -> SweepOutcome:
-    """Run the jobs not already done in ``out_dir/results.csv``, writing as they finish.
+    """Run the jobs not already done in ``out_dir/results.csv`` (all of them with ``force``),
+    writing as they finish.
 
     At most ``in_flight`` jobs are submitted at a time (``None``: all at once). ``on_start``
     is told how many jobs were already done; ``on_done`` hears each finished job with its rows.
@@ -54,7 +56,7 @@ def sweep(
             for r in rows_of
         )
 
-    todo = [j for j in jobs if not done(j)]
+    todo = list(jobs) if force else [j for j in jobs if not done(j)]
     if on_start is not None:
         on_start(len(jobs) - len(todo))
     rows = dict(existing)

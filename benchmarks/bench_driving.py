@@ -19,13 +19,19 @@ from pathlib import Path
 
 import numpy as np
 
+import qlap_cli
 from qlap_cli import assemble, runner
-from qlap_cli.boundary import DOMAIN_METHODS, CheckedDomain
 from qlap_cli.metrics import nmse
 from qlap_cli.scenario import load_scenario
 from qlap_driving.domain import DrivingDomain
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "driving"
+try:
+    from qlap_cli.boundary import DOMAIN_METHODS, CheckedDomain
+except ImportError:  # an older revision (performance_table.py --before) has no checks to time
+    CheckedDomain = None
+
+# The scenarios shipped with the code under test (an older tree under performance_table --before).
+SCENARIOS = Path(qlap_cli.__file__).resolve().parents[1] / "scenarios" / "driving"
 SEED = 674346514
 
 
@@ -38,23 +44,27 @@ def measure(name: str, repeat: int, optimizer: str | None = None) -> dict[str, f
         planner = replace(domain.config.planner, optimizer=optimizer)
         domain = DrivingDomain(replace(domain.config, planner=planner), scn.feature_names)
     phri = assemble.updater("phri")
-    checked = CheckedDomain(domain, scn.feature_names, "domain 'driving'")
     runner.run(scn, domain, phri, None, seed=SEED)  # loads the compiled code
-    times, checked_times = [], []
+    runs = {"best": [domain]}
+    if CheckedDomain is not None:
+        runs["checked"] = [CheckedDomain(domain, scn.feature_names, "domain 'driving'")]
+    times = {key: [] for key in runs}
     for _ in range(repeat):
         # Interleaved, so both see the same machine load.
-        for dom, into in ((domain, times), (checked, checked_times)):
+        for key, (dom,) in runs.items():
             start = time.perf_counter()
             result = runner.run(scn, dom, phri, None, seed=SEED)
-            into.append(time.perf_counter() - start)
-    return {
+            times[key].append(time.perf_counter() - start)
+    out = {
         "scenario": scn.name,
-        "best": min(times),
-        "mean": float(np.mean(times)),
+        "best": min(times["best"]),
+        "mean": float(np.mean(times["best"])),
         "nmse": nmse(result.final_weights, scn.ground_truth),
-        "checked": min(checked_times),
-        "checks": _check_cost(domain, checked, scn, phri),
     }
+    if CheckedDomain is not None:
+        out["checked"] = min(times["checked"])
+        out["checks"] = _check_cost(domain, runs["checked"][0], scn, phri)
+    return out
 
 
 def main() -> None:
@@ -73,10 +83,11 @@ def main() -> None:
         f"{'checks ms':>9} {'share':>6}"
     )
     for r in results:
-        print(
-            f"{r['scenario']:<9} {r['best']:7.3f} {r['mean']:7.3f} {r['nmse']:7.4f} "
-            f"{r['checked']:9.3f} {1e3 * r['checks']:8.2f} {100 * r['checks'] / r['best']:6.2f}%"
-        )
+        checks = ""
+        if "checked" in r:
+            share = 100 * r["checks"] / r["best"]
+            checks = f" {r['checked']:9.3f} {1e3 * r['checks']:8.2f} {share:6.2f}%"
+        print(f"{r['scenario']:<9} {r['best']:7.3f} {r['mean']:7.3f} {r['nmse']:7.4f}{checks}")
 
 
 def _check_cost(domain, checked, scn, phri) -> float:

@@ -17,11 +17,13 @@ from pathlib import Path
 
 from timing import Stopwatch
 
+import qlap_cli
 from qlap_cli import assemble, runner
 from qlap_cli.scenario import load_scenario
 from qlap_driving.domain import DrivingDomain
 
-SCENARIOS = Path(__file__).resolve().parents[1] / "scenarios" / "driving"
+# The scenarios shipped with the code under test (an older tree under performance_table --before).
+SCENARIOS = Path(qlap_cli.__file__).resolve().parents[1] / "scenarios" / "driving"
 SEED = 674346514
 CALLS = ("plan", "step", "features", "describe", "step_ego", "ego", "with_ego", "reset")
 

@@ -79,7 +79,7 @@ def main() -> None:
         if args.json:
             print(json.dumps({"wall": wall, "table": sweep_table(summary)}))
             return
-        print(f"{summary['episodes']} episodes in {wall:.0f} s")
+        print(f"{summary['episodes']} result rows in {wall:.0f} s")
         print("\n".join(sweep_table(summary)))
         return
     scn = assemble.scenario(SCENARIO)

@@ -210,6 +210,9 @@ def main() -> None:
     print("|---|---|---|")
     for what, measured, script in rows:
         print(f"| {what} | {measured} | {script} |")
+    if args.robosuite_sweep:
+        print("\nThe two-block sweep's table (README, Results):\n")
+        print("\n".join(robot_sweep["table"]))
 
 
 if __name__ == "__main__":

@@ -15,30 +15,48 @@ from qlap_cli.backends import LanguageBackend, StageResult
 from qlap_cli.errors import InterpretationError
 from qlap_cli.interpretation import MU_LIMIT, InterpretationRequest, validate_vector
 
-_FENCE = re.compile(r"^\s*```.*$", re.MULTILINE)
+# Every pattern here runs in linear time: no nested or overlapping repetition.
+_FENCE = re.compile(r"^[ \t]*```[^\n]*$", re.MULTILINE)
 _PLUS = re.compile(r"(?<![\w.])\+(?=\d|\.\d)")
-_OBJECT = re.compile(r"\{.*\}", re.DOTALL)
+#: Longest reply read at all; an interpretation is a few hundred characters.
+MAX_REPLY_CHARS = 100_000
+#: Deepest nesting of brackets accepted (an interpretation needs 2).
+MAX_DEPTH = 20
+#: Most characters of one reply kept in a trace (result files, fallbacks).
+TRACE_CHARS = 2_000
 
 
 def parse_reply(text: str) -> tuple[dict[str, Any], list[str]]:
     """The JSON object in a model's reply, and the list of safe repairs that were needed.
 
     Repairs: Markdown code fences, prose around the object, ``+1.2`` numbers, Python-style
-    single-quoted dicts. Anything else is an :class:`InterpretationError`.
+    single-quoted dicts. Anything else — including a reply too long, too deeply nested, with a
+    number of too many digits or text that is not valid Unicode — is an
+    :class:`InterpretationError`, in time linear in the reply's length.
     """
     repairs: list[str] = []
     if not isinstance(text, str) or not text.strip():
         raise InterpretationError("the reply is empty; answer with one JSON object")
+    if len(text) > MAX_REPLY_CHARS:
+        raise InterpretationError(
+            f"the reply has {len(text)} characters, more than {MAX_REPLY_CHARS}; "
+            f"answer with one short JSON object"
+        )
+    if any("\ud800" <= c <= "\udfff" for c in text):
+        raise InterpretationError("the reply is not valid Unicode text")
     body = text
     if _FENCE.search(body):
         body = _FENCE.sub("", body)
         repairs.append("code fence")
-    match = _OBJECT.search(body)
-    if match is None:
+    # The object runs from the first "{" to the last "}" (what a greedy \{.*\} would match).
+    start, end = body.find("{"), body.rfind("}")
+    if start < 0 or end < start:
         raise InterpretationError("the reply contains no JSON object; answer with one JSON object")
-    if match.group(0).strip() != body.strip():
+    if body[start : end + 1].strip() != body.strip():
         repairs.append("text around the object")
-    body = match.group(0)
+    body = body[start : end + 1]
+    if _depth(body) > MAX_DEPTH:
+        raise InterpretationError(f"the reply nests deeper than {MAX_DEPTH} levels")
     if _PLUS.search(body):
         body = _PLUS.sub("", body)
         repairs.append("leading +")
@@ -47,12 +65,35 @@ def parse_reply(text: str) -> tuple[dict[str, Any], list[str]]:
     except json.JSONDecodeError as err:
         try:
             value = ast.literal_eval(body)
-        except (ValueError, SyntaxError, MemoryError, RecursionError):
+        except (ValueError, TypeError, SyntaxError, MemoryError, RecursionError):
             raise InterpretationError(f"the reply is not valid JSON ({err.msg})") from None
         repairs.append("single quotes")
+    except (ValueError, RecursionError):  # e.g. an integer of more than 4300 digits
+        raise InterpretationError("the reply holds a number too long to read") from None
     if not isinstance(value, dict):
         raise InterpretationError("the reply must be one JSON object")
     return value, repairs
+
+
+def _depth(text: str) -> int:
+    """How deep brackets nest in ``text`` (brackets inside strings count too: a bound, not a
+    parse)."""
+    depth = deepest = 0
+    for char in text:
+        if char in "[{(":
+            depth += 1
+            deepest = max(deepest, depth)
+        elif char in "]})":
+            depth -= 1
+    return deepest
+
+
+def clip(text: str, limit: int = TRACE_CHARS) -> str:
+    """``text`` cut to ``limit`` characters, saying how much was left out, with any lone
+    surrogate (from bytes that were not UTF-8) written as its escape."""
+    if len(text) > limit:
+        text = f"{text[:limit]}… [{len(text) - limit} more characters]"
+    return text.encode("utf-8", "backslashreplace").decode("utf-8")
 
 
 class ChatBackend(LanguageBackend):
@@ -63,6 +104,9 @@ class ChatBackend(LanguageBackend):
     @abstractmethod
     def complete(self, messages: list[dict[str, str]], *, temperature: float) -> str:
         """The model's text reply to ``messages`` (JSON reply format requested)."""
+
+    def reply_accepted(self, reply: str) -> None:
+        """Called with the reply that passed validation, e.g. to cache it (bad ones never are)."""
 
     def attend(self, request: InterpretationRequest) -> StageResult:
         return self._ask(prompts.ATTENTION_PROMPT, request, {"gate": (0.0, 1.0)})
@@ -91,7 +135,7 @@ class ChatBackend(LanguageBackend):
             started = time.perf_counter()
             reply = self.complete(messages, temperature=prompts.temperature(template))
             trace["latency_s"].append(round(time.perf_counter() - started, 4))
-            trace["replies"].append(reply)
+            trace["replies"].append(clip(reply) if isinstance(reply, str) else reply)
             try:
                 value, repairs = parse_reply(reply)
                 values = {
@@ -105,7 +149,7 @@ class ChatBackend(LanguageBackend):
                     ) from None
                 messages = [
                     *messages,
-                    {"role": "assistant", "content": str(reply)},
+                    {"role": "assistant", "content": clip(str(reply))},
                     {
                         "role": "user",
                         "content": f"Your reply could not be used: {err}. Answer again with only "
@@ -114,4 +158,5 @@ class ChatBackend(LanguageBackend):
                 ]
                 continue
             trace["repairs"].extend(repairs)
+            self.reply_accepted(reply)
             return StageResult(values={k: v.tolist() for k, v in values.items()}, trace=trace)

@@ -10,7 +10,9 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Annotated
 
@@ -19,6 +21,8 @@ import typer
 from qlap_cli.errors import BackendError, QlapError
 
 KEYS_FILE = "keys.json"
+# Environment variables whose values are secrets a client library may read on its own.
+_SECRET_NAME = re.compile(r"KEY|TOKEN|SECRET|PASSWORD", re.IGNORECASE)
 
 
 class MissingKeyError(BackendError):
@@ -81,6 +85,28 @@ def set_key(name: str, value: str) -> Path:
         Path(tmp).unlink(missing_ok=True)
         raise
     return path
+
+
+def known_secrets() -> list[str]:
+    """Every stored key and every secret-looking environment value (8 characters or more)."""
+    try:
+        stored = list(load_keys().values())
+    except QlapError:  # an unreadable keys.json holds nothing we could scrub
+        stored = []
+    env = [v for k, v in os.environ.items() if _SECRET_NAME.search(k) and len(v) >= 8]
+    return [s for s in stored + env if len(s) >= 8]
+
+
+def scrub(text: str, secrets: Iterable[str] | None = None) -> str:
+    """``text`` with each of ``secrets`` (default: :func:`known_secrets`) replaced by ``***``.
+
+    Every file qlap writes and every reply a backend returns passes through here, so a server
+    that echoes the key never gets it into a result, a trace or the shared reply cache.
+    """
+    for secret in sorted(known_secrets() if secrets is None else secrets, key=len, reverse=True):
+        if secret in text:
+            text = text.replace(secret, "***")
+    return text
 
 
 def resolve_key(provider: str, env_vars: list[str] | tuple[str, ...] = ()) -> str | None:

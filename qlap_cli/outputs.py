@@ -1,4 +1,6 @@
-"""Writing results so that nothing is ever half-written: temp file, then atomic rename."""
+"""Writing results so that nothing is ever half-written (temp file, then atomic rename), no
+value can crash the writer (NaN and infinity become JSON null, text that is not valid Unicode is
+written escaped) and no known key reaches a file."""
 
 from __future__ import annotations
 
@@ -12,16 +14,24 @@ from pathlib import Path
 from typing import Any
 
 from qlap_cli.errors import QlapError
+from qlap_cli.serialize import jsonable
 
 
 def atomic_write_text(path: Path, text: str) -> None:
-    """Write ``text`` to ``path`` so that readers see the old file or the new one, never a part."""
+    """Write ``text`` to ``path`` so that readers see the old file or the new one, never a part.
+
+    Known keys are scrubbed first; a lone surrogate (text decoded from bad bytes) is written as
+    its ``\\udcxx`` escape instead of failing the write.
+    """
+    from qlap_cli import keys
+
+    text = keys.scrub(text)
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
     try:
         # mkstemp makes the file private; results are ordinary files, so honour the umask.
         os.chmod(tmp, 0o666 & ~_umask())
-        with os.fdopen(fd, "w", encoding="utf-8", newline="") as handle:
+        with os.fdopen(fd, "w", encoding="utf-8", errors="backslashreplace", newline="") as handle:
             handle.write(text)
             handle.flush()
             os.fsync(handle.fileno())
@@ -37,8 +47,13 @@ def _umask() -> int:
     return mask
 
 
+def json_text(data: Any) -> str:
+    """``data`` as indented, standard JSON: numpy values plain, NaN and infinity as null."""
+    return json.dumps(jsonable(data), indent=2, allow_nan=False)
+
+
 def write_json(path: Path, data: Any) -> None:
-    atomic_write_text(path, json.dumps(data, indent=2, allow_nan=False) + "\n")
+    atomic_write_text(path, json_text(data) + "\n")
 
 
 def csv_text(rows: Iterable[Mapping[str, Any]]) -> str:

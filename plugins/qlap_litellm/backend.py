@@ -3,16 +3,21 @@ server such as Ollama, llama.cpp or vLLM).
 
 Prompt rendering, reply repair, validation and the retry-on-bad-reply live in
 :class:`~qlap_cli.chat.ChatBackend`; this module adds the transport: JSON reply format, a
-request timeout, retries with backoff on 429/5xx/timeouts, a content-addressed reply cache,
-key lookup and scrubbing. A backend object is immutable after construction, so one object may
-serve many episodes in parallel threads; per-call bookkeeping lives in a context variable.
+wall-clock deadline per request and bounded replies (:mod:`qlap_litellm.transport`, the HTTP
+client handed to litellm), retries bounded in count and time with capped backoff on
+429/5xx/timeouts, a circuit breaker per endpoint (:mod:`qlap_litellm.breaker`), a
+content-addressed cache of validated replies, key lookup and scrubbing. A backend's settings
+never change after construction, so one object may serve many episodes in parallel threads;
+per-call bookkeeping lives in a context variable.
 """
 
 from __future__ import annotations
 
+import email.utils
 import hashlib
 import itertools
 import logging
+import math
 import os
 import random
 import re
@@ -30,17 +35,20 @@ from qlap_cli.cache import ReplyCache, default_cache_dir, request_key
 from qlap_cli.chat import ChatBackend
 from qlap_cli.errors import BackendError, MissingExtraError, QlapError
 from qlap_cli.interpretation import InterpretationRequest
+from qlap_litellm.breaker import BREAKER
 
 JSON_FORMAT = {"type": "json_object"}
 OLLAMA_API_BASE = "http://127.0.0.1:11434/v1"
-MAX_RETRY_AFTER_S = 30.0  # never sleep longer than this on a server's Retry-After
+MAX_BACKOFF_S = 30.0  # no wait between two attempts is longer, whatever a server's Retry-After
+MAX_RETRIES = 10
+MAX_TIMEOUT_S = 3600.0
+DEFAULT_BREAKER = 3  # failed requests in a row before an endpoint is no longer called
 
 _import_lock = threading.Lock()
 _litellm_module: Any = None
 # Calls made inside the current stage (one list per thread/context, never shared).
 _calls: ContextVar[list[dict[str, Any]] | None] = ContextVar("qlap_litellm_calls", default=None)
 
-_SECRET_NAME = re.compile(r"KEY|TOKEN|SECRET|PASSWORD", re.IGNORECASE)
 _SECRET_SHAPE = re.compile(r"\bsk-[A-Za-z0-9_\-]{6,}|Bearer\s+\S+", re.IGNORECASE)
 _URL_USER = re.compile(r"(https?://)[^/@\s]+@")
 _LITELLM_PREFIX = re.compile(r"^(litellm\.\w+:\s*)?(\w+Error:\s*)?(\w+Exception\s*-\s*)?")
@@ -71,17 +79,20 @@ def _litellm(backend: str) -> Any:
     return _litellm_module
 
 
-def _env_number(name: str, default: float, *, integer: bool = False) -> float:
+def _env_number(name: str, default: float, *, integer: bool = False, most: float) -> float:
+    """A setting from the environment: a finite number in (0, most], or a whole number in
+    [0, most] when ``integer``; anything else is a one-line error naming the variable."""
     raw = os.environ.get(name)
     if raw is None or not raw.strip():
         return default
     try:
         value = int(raw) if integer else float(raw)
     except ValueError:
-        value = -1
-    if value < 0 or (not integer and value == 0):
-        kind = "a whole number ≥ 0" if integer else "a positive number of seconds"
-        raise QlapError(f"{name}={raw!r}: must be {kind}")
+        value = math.nan
+    low_ok = value >= 0 if integer else value > 0
+    if not (math.isfinite(value) and low_ok and value <= most):
+        kind = "a whole number from 0 to" if integer else "a number of seconds above 0 and up to"
+        raise QlapError(f"{name}={raw[:40]!r}: must be {kind} {most:g}")
     return value
 
 
@@ -126,11 +137,18 @@ class LiteLLMBackend(ChatBackend):
         self.model = model
         self.api_base = api_base
         self._api_key = api_key
-        self.timeout = timeout or _env_number("QLAP_LLM_TIMEOUT", self.default_timeout)
+        self.timeout = timeout or _env_number(
+            "QLAP_LLM_TIMEOUT", self.default_timeout, most=MAX_TIMEOUT_S
+        )
         self.max_retries = int(
             max_retries
             if max_retries is not None
-            else _env_number("QLAP_LLM_RETRIES", self.default_retries, integer=True)
+            else _env_number(
+                "QLAP_LLM_RETRIES", self.default_retries, integer=True, most=MAX_RETRIES
+            )
+        )
+        self.breaker = int(
+            _env_number("QLAP_LLM_BREAKER", DEFAULT_BREAKER, integer=True, most=1000)
         )
         self.backoff = backoff
         self.offline = offline
@@ -138,12 +156,13 @@ class LiteLLMBackend(ChatBackend):
         if use_cache:
             flag = "--cache" if cache_dir is not None else "cache directory"
             self.cache = ReplyCache(cache_dir or default_cache_dir(), offline=offline, flag=flag)
-        # Everything that must never leak into a message: our key and any secret-looking
-        # environment value litellm may have read on its own.
-        secrets = {v for k, v in os.environ.items() if _SECRET_NAME.search(k) and len(v) >= 8}
+        # Everything that must never leak into a reply or a message: our key, stored keys and
+        # any secret-looking environment value litellm may have read on its own.
+        secrets = set(keys.known_secrets())
         if api_key:
             secrets.add(api_key)
         self._secrets = tuple(sorted(secrets, key=len, reverse=True))
+        self._clients: dict[int, Any] = {}  # the client handed to litellm, per process
 
     # -- the two stages, with the transport facts added to their traces ----------------
     def attend(self, request: InterpretationRequest) -> StageResult:
@@ -185,10 +204,53 @@ class LiteLLMBackend(ChatBackend):
                 timeout=self.timeout,
                 max_retries=0,  # retries are ours (below), so the client must not add its own
                 drop_params=True,  # e.g. providers without a JSON reply format
+                client=self._client(),
             )
             return response.choices[0].message.content or ""
 
-        return self._cached("chat request", request, call)
+        # Stored only once the reply has passed validation (reply_accepted).
+        return self._cached("chat request", request, call, store=None)
+
+    def reply_accepted(self, reply: str) -> None:
+        """Cache ``reply`` as the answer to this stage's first request, now that it is valid.
+
+        A bad reply is never cached; a good one that took a retry is stored under the first
+        request, so a rerun asks nothing and gets the same numbers.
+        """
+        calls = _calls.get()
+        if self.cache is not None and calls and calls[0].get("pending"):
+            key, request = calls[0]["pending"]
+            self.cache.put(key, request, reply)
+
+    def _client(self) -> Any:
+        """The client litellm sends through: the OpenAI SDK's or litellm's own, either way on
+        :func:`qlap_litellm.transport.http_client` (deadline, bounded replies)."""
+        pid = os.getpid()
+        client = self._clients.get(pid)
+        if client is None:
+            from qlap_litellm import transport
+
+            http = transport.http_client()
+            if self._speaks_openai():
+                import openai
+
+                client = openai.OpenAI(
+                    api_key=self._api_key or "no-key-needed",
+                    base_url=self.api_base or os.environ.get("OPENAI_API_BASE") or None,
+                    http_client=http,
+                    max_retries=0,
+                    timeout=self.timeout,
+                )
+            else:
+                from litellm.llms.custom_httpx.http_handler import HTTPHandler
+
+                client = HTTPHandler(timeout=self.timeout, client=http)
+            self._clients = {pid: client}
+        return client
+
+    def _speaks_openai(self) -> bool:
+        """Whether litellm serves this model through the OpenAI SDK (OpenAI, any local server)."""
+        return getattr(self, "provider", "openai") == "openai" or self.model.startswith("openai/")
 
     def describe(self) -> Mapping[str, Any]:
         return {
@@ -200,7 +262,17 @@ class LiteLLMBackend(ChatBackend):
         }
 
     # -- cache, retries, errors ------------------------------------------------------------
-    def _cached(self, what: str, request: dict[str, Any], call: Callable[[], str]) -> str:
+    def _cached(
+        self,
+        what: str,
+        request: dict[str, Any],
+        call: Callable[[], str],
+        *,
+        store: Callable[[str], bool] | None,
+    ) -> str:
+        """The cached reply to ``request``, else ``call()``'s (with retries): stored at once
+        if ``store(reply)`` says it is good, or left for :meth:`reply_accepted` to store after
+        validation when ``store`` is ``None``."""
         key = request_key(request) if self.cache is not None else ""
         if self.cache is not None:
             reply = self.cache.get(key)
@@ -210,9 +282,9 @@ class LiteLLMBackend(ChatBackend):
             if self.offline:
                 raise self.cache.miss(what)
         reply, attempts = self._with_retries(call)
-        if self.cache is not None:
+        if self.cache is not None and store is not None and store(reply):
             self.cache.put(key, request, reply)
-        self._note(cached=False, attempts=attempts)
+        self._note(cached=False, attempts=attempts, pending=(key, request))
         return reply
 
     @staticmethod
@@ -222,31 +294,49 @@ class LiteLLMBackend(ChatBackend):
             calls.append(facts)
 
     def _with_retries(self, call: Callable[[], str]) -> tuple[str, int]:
+        """``call()``'s reply (scrubbed) and the attempts it took.
+
+        Each attempt ends by its deadline (``timeout``, connect to last byte); retries stop
+        after ``max_retries`` or when another attempt would not end within the request's
+        budget of (max_retries + 1) × timeout; an endpoint whose breaker is open is not called.
+        """
+        from qlap_litellm import transport
+
+        endpoint = redact_url(self.api_base) or self._provider_label()
+        blocked = BREAKER.blocked(endpoint, self.breaker)
+        if blocked:
+            raise BackendError(f"{self.name} backend: {endpoint}: {blocked}")
+        budget_end = time.monotonic() + self.timeout * (self.max_retries + 1)
         for attempt in itertools.count(1):
             try:
-                return call(), attempt
+                with transport.deadline(self.timeout):
+                    reply = call()
             except QlapError:
                 raise
             except Exception as err:  # the client's errors, never a crash of the episode
-                if _retryable(err) and attempt <= self.max_retries:
-                    time.sleep(self._delay(attempt, err))
+                wait = min(self._delay(attempt, err), budget_end - time.monotonic() - self.timeout)
+                if _retryable(err) and attempt <= self.max_retries and wait >= 0:
+                    time.sleep(wait)
                     continue
+                BREAKER.failed(endpoint, self.breaker, _label(err))
                 raise BackendError(self._explain(err, attempt)) from None
+            BREAKER.succeeded(endpoint)
+            return self.scrub(reply), attempt
         raise AssertionError("unreachable")
 
     def _delay(self, attempt: int, err: Exception) -> float:
-        """The server's Retry-After if it sent one, else exponential backoff with jitter."""
+        """The server's Retry-After (seconds or a date) if it sent a usable one, else
+        exponential backoff with jitter; either way within [0, MAX_BACKOFF_S]."""
         response = getattr(err, "response", None)
         headers = getattr(response, "headers", None) or {}
-        try:
-            return min(max(float(headers.get("retry-after")), 0.0), MAX_RETRY_AFTER_S)
-        except (TypeError, ValueError):
-            return self.backoff * 2 ** (attempt - 1) * random.uniform(0.5, 1.5)
+        asked = _retry_after(headers.get("retry-after"))
+        if asked is None:
+            asked = self.backoff * 2 ** min(attempt - 1, 16) * random.uniform(0.5, 1.5)
+        return min(max(asked, 0.0), MAX_BACKOFF_S)
 
     def scrub(self, text: str) -> str:
         """``text`` with every known secret, key-shaped string and URL password removed."""
-        for secret in self._secrets:
-            text = text.replace(secret, "***")
+        text = keys.scrub(text, self._secrets)
         return _URL_USER.sub(r"\1***@", _SECRET_SHAPE.sub("***", text))
 
     def _explain(self, err: Exception, attempts: int) -> str:
@@ -278,6 +368,10 @@ class LiteLLMBackend(ChatBackend):
                 f"{head} rate limited by {where} (HTTP 429) {tries}; "
                 f"wait and rerun, or run fewer episodes at once"
             )
+        if failure == "oversized":
+            return f"{head} {where} sent a reply over {transport_limit()} bytes; not read"
+        if failure == "encoding":
+            return f"{head} {where} sent a reply qlap cannot decode ({detail})"
         status = f"HTTP {code}" if code else type(err).__name__
         return f"{head} {where} failed ({status}) {tries}: {detail}"
 
@@ -308,6 +402,10 @@ def _failure(err: Exception) -> str:
     """What kind of failure ``err`` is: key, model, timeout, connection, rate, server, other."""
     kinds = {type(e).__name__ for e in _chain(err)}
     code = getattr(err, "status_code", None)
+    if "ReplyTooLarge" in kinds:
+        return "oversized"
+    if kinds & {"UnsupportedEncoding", "DecodingError"}:
+        return "encoding"
     if kinds & {"AuthenticationError", "PermissionDeniedError"} or code in (401, 403):
         return "key"
     if "NotFoundError" in kinds or code == 404:
@@ -322,6 +420,44 @@ def _failure(err: Exception) -> str:
     if isinstance(code, int) and code >= 500:
         return "server"
     return "other"
+
+
+def _retry_after(value: Any) -> float | None:
+    """Seconds a Retry-After header asks for (a number or an HTTP date), ``None`` if unusable."""
+    if not isinstance(value, str) or not value.strip():
+        return None
+    try:
+        seconds = float(value)
+    except ValueError:
+        try:
+            when = email.utils.parsedate_to_datetime(value)
+        except (TypeError, ValueError):
+            return None
+        if when is None or when.tzinfo is None:
+            return None
+        seconds = when.timestamp() - time.time()
+    return seconds if math.isfinite(seconds) else None
+
+
+def _label(err: Exception) -> str:
+    """A few words for what went wrong, for the circuit breaker's message."""
+    failure = _failure(err)
+    code = getattr(err, "status_code", None)
+    words = {
+        "key": "API key rejected",
+        "model": "no such model",
+        "timeout": "no answer in time",
+        "connection": "cannot connect",
+        "oversized": "reply too large",
+        "encoding": "undecodable reply",
+    }
+    return words.get(failure) or (f"HTTP {code}" if code else type(err).__name__)
+
+
+def transport_limit() -> int:
+    from qlap_litellm.transport import MAX_REPLY_BYTES
+
+    return MAX_REPLY_BYTES
 
 
 def _retryable(err: Exception) -> bool:
@@ -394,10 +530,12 @@ class OpenAIBackend(LiteLLMBackend):
                 api_base=self.api_base if same else None,
                 timeout=self.timeout,
                 max_retries=0,
+                client=self._client() if same else None,
             )
             return str(getattr(response, "text", "") or "")
 
-        return self._cached("transcription", request, call).strip()
+        # An empty transcript is an error, never a cached answer.
+        return self._cached("transcription", request, call, store=lambda t: bool(t.strip())).strip()
 
     def _provider_label(self) -> str:
         return self.provider

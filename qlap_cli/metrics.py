@@ -6,10 +6,22 @@ import numpy as np
 
 
 def normalised(weights: np.ndarray) -> np.ndarray:
-    """``weights / ‖weights‖``; a zero vector is returned as it is (as the authors' code does)."""
+    """``weights / ‖weights‖``; a zero vector is returned as it is (as the authors' code does).
+
+    Scaled by the largest magnitude first, so weights near the float limit (whose squares
+    overflow) still give their direction; non-finite weights give NaN.
+    """
     weights = np.asarray(weights, dtype=float)
+    scale = np.max(np.abs(weights), initial=0.0)
+    if not np.isfinite(scale):
+        return np.full_like(weights, np.nan)
+    if scale == 0:
+        return weights
     norm = np.linalg.norm(weights)
-    return weights / norm if norm > 0 else weights
+    if np.isfinite(norm) and norm > 0:
+        return weights / norm
+    scaled = weights / scale  # the squares overflowed (or underflowed to 0)
+    return scaled / np.linalg.norm(scaled)
 
 
 def nmse(weights: np.ndarray, truth: np.ndarray) -> float:

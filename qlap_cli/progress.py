@@ -1,4 +1,7 @@
-"""Progress bars on stderr for long commands (silent when stderr is not a terminal)."""
+"""Progress bars on stderr for long commands (silent when stderr is not a terminal).
+
+Labels may hold a scenario's name: they are printed literally (see :mod:`qlap_cli.terminal`).
+"""
 
 from __future__ import annotations
 
@@ -11,12 +14,13 @@ class EpisodeProgress:
     """A rich progress bar on stderr while an episode runs (silent when not a terminal)."""
 
     def __init__(self, total: int, label: str) -> None:
-        from rich.console import Console
         from rich.progress import BarColumn, Progress, TextColumn, TimeElapsedColumn
 
-        console = Console(stderr=True)
+        from qlap_cli.terminal import SafeConsole, inert
+
+        console = SafeConsole(stderr=True)
         self.bar = Progress(
-            TextColumn("{task.description}"),
+            TextColumn("{task.description}", markup=False),
             BarColumn(),
             TextColumn("{task.completed}/{task.total} steps"),
             TimeElapsedColumn(),
@@ -24,7 +28,7 @@ class EpisodeProgress:
             disable=not console.is_terminal,
             transient=True,
         )
-        self.task = self.bar.add_task(label, total=total)
+        self.task = self.bar.add_task(inert(label, 60), total=total)
 
     def __enter__(self) -> Callable[[int], None]:
         self.bar.start()
@@ -35,10 +39,9 @@ class EpisodeProgress:
 
 
 class SweepProgress:
-    """Progress of a sweep on stderr: done/total, rate, ETA and a live failure count."""
+    """Progress of a sweep on stderr: done/total, rate, ETA and live degraded/failed counts."""
 
     def __init__(self, total: int) -> None:
-        from rich.console import Console
         from rich.progress import (
             BarColumn,
             MofNCompleteColumn,
@@ -47,19 +50,22 @@ class SweepProgress:
             TimeRemainingColumn,
         )
 
-        console = Console(stderr=True)
-        self.failed = 0
+        from qlap_cli.terminal import SafeConsole
+
+        console = SafeConsole(stderr=True)
+        self.failed = self.degraded = 0
         self.bar = Progress(
             TextColumn("episodes"),
             BarColumn(),
             MofNCompleteColumn(),
             TextColumn("{task.fields[rate]}"),
             TimeRemainingColumn(),
-            TextColumn("[red]{task.fields[failed]} failed"),
+            TextColumn("{task.fields[degraded]} degraded", style="yellow"),
+            TextColumn("{task.fields[failed]} failed", style="red"),
             console=console,
             disable=not console.is_terminal,
         )
-        self.task = self.bar.add_task("sweep", total=total, rate="", failed=0)
+        self.task = self.bar.add_task("sweep", total=total, rate="", degraded=0, failed=0)
         self.started = None
 
     def __enter__(self) -> SweepProgress:
@@ -72,10 +78,17 @@ class SweepProgress:
         self.bar.update(self.task, advance=skipped)
 
     def advance(self, job: Any, rows: list[dict[str, Any]]) -> None:
-        self.failed += sum(r["status"] != "ok" for r in rows)
+        self.degraded += sum(r["status"] == "degraded" for r in rows)
+        self.failed += sum(r["status"] == "failed" for r in rows)
         self.ran += 1
         rate = self.ran / max(time.perf_counter() - self.started, 1e-9)
-        self.bar.update(self.task, advance=1, failed=self.failed, rate=f"{rate:.1f} episodes/s")
+        self.bar.update(
+            self.task,
+            advance=1,
+            degraded=self.degraded,
+            failed=self.failed,
+            rate=f"{rate:.1f} episodes/s",
+        )
 
     def __exit__(self, *exc) -> None:
         self.bar.stop()

@@ -1,12 +1,18 @@
 """One closed-loop episode of a scenario with one learning rule: the library behind ``qlap run``.
 
-The runner joins the generic episode loop, the interpreter and an updater. A language reply
-that fails validation never stops an episode: that correction falls back to the physical-only
-step α·ΔΦ and the reason is recorded.
+The runner joins the generic episode loop, the interpreter and an updater. A language backend
+that fails, or a reply that fails validation, never stops an episode: that correction falls
+back to the physical-only step at the rule's own learning rate,
+``learning.rate(method)·ΔΦ`` (``learning.lr.<method>``, else α), and the reason is recorded.
+
+Every result says what produced it (:attr:`RunResult.status`): ``ok`` when every update used
+the rule as specified, ``degraded`` when one or more fell back, ``failed`` when its numbers
+cannot be used at all (the learned weights or the NMSE are not finite).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -22,6 +28,8 @@ from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import Scenario
 from qlap_cli.serialize import jsonable
 from qlap_cli.updaters import UpdateInputs, Updater
+
+OK, DEGRADED, FAILED = "ok", "degraded", "failed"
 
 
 @dataclass
@@ -44,6 +52,23 @@ class RunResult:
         return np.asarray(self.episode.final_weights, dtype=float)
 
     @property
+    def problem(self) -> str | None:
+        """Why this result's numbers cannot be used at all, or ``None``."""
+        if not np.all(np.isfinite(self.final_weights)):
+            return "the learned weights are not finite numbers"
+        if not math.isfinite(metrics.nmse(self.final_weights, self.scenario.ground_truth)):
+            return "the NMSE is not a finite number"
+        return None
+
+    @property
+    def status(self) -> str:
+        """``ok``, ``degraded`` (one or more updates fell back) or ``failed`` (see
+        :attr:`problem`)."""
+        if self.problem is not None:
+            return FAILED
+        return DEGRADED if self.fallbacks else OK
+
+    @property
     def nmse_per_update(self) -> list[float]:
         truth = self.scenario.ground_truth
         return [metrics.nmse(w, truth) for w in self.episode.weights_per_update]
@@ -53,6 +78,8 @@ class RunResult:
         names = scn.feature_names
         truth = scn.ground_truth
         out = {
+            "status": self.status,
+            "error": self.problem or "",
             "scenario": scn.name,
             "scenario_path": str(scn.path) if scn.path else None,
             "domain": scn.domain,
@@ -124,6 +151,7 @@ def run(
     interpretations: list[dict[str, Any] | None] = []
     fallbacks: list[dict[str, Any]] = []
     names = scn.feature_names
+    fallback_rate = scn.learning.rate(updater.name)
 
     def update(correction: Correction, theta: np.ndarray) -> np.ndarray:
         index, dphi = correction.index, correction.dphi
@@ -154,8 +182,8 @@ def run(
             if not np.all(np.isfinite(delta)):
                 reason = f"the {updater.name} update was not finite"
         if reason is not None:
-            delta = scn.learning.alpha * dphi
-            fallback = {"update": index + 1, "reason": reason}
+            delta = fallback_rate * dphi
+            fallback = {"update": index + 1, "reason": reason, "step": f"{fallback_rate:g}·ΔΦ"}
             if failed_trace:
                 fallback["trace"] = jsonable(failed_trace)
             fallbacks.append(fallback)

@@ -107,7 +107,17 @@ def test_faults_end_in_retries_repairs_or_recorded_fallbacks(server, tmp_path, m
     server_down = [http_status(500), http_status(500)]
     # Interventions 1-3 in order; the 4th gets the scripted answer.
     server.push(*bad_twice, *retried_and_repaired, *server_down)
-    data = result_of(run(server, tmp_path / "out", None))
+    outcome = run(server, tmp_path / "out", None)
+    # A result whose rule was not applied as asked: written, marked, and a non-zero exit.
+    assert outcome.exit_code == 1
+    assert outcome.stderr.strip() == (
+        "error: 2 of 4 updates fell back to the physical-only step (status degraded), so this "
+        "is not a quicklap result; rerun once the language backend answers, or pass "
+        "--allow-fallback to accept it"
+    )
+    data = json.loads(outcome.stdout)
+    assert data["status"] == "degraded"
+    assert json.loads((tmp_path / "out" / "result.json").read_text())["status"] == "degraded"
     assert [f["update"] for f in data["fallbacks"]] == [1, 3]
     assert "'gate' for lane_alignment is 2, outside [0.0, 1.0]" in data["fallbacks"][0]["reason"]
     # The fallback keeps what the model actually said, for the post-mortem.
@@ -118,8 +128,9 @@ def test_faults_end_in_retries_repairs_or_recorded_fallbacks(server, tmp_path, m
     deltas, dphis = steps(data)
     alpha = assemble.scenario("driving/c").learning.alpha
     params = assemble.scenario("driving/c").learning.as_dict()
-    for update in (0, 2):  # physical-only: α·ΔΦ
+    for update in (0, 2):  # physical-only at quicklap's own rate: α (no learning.lr.quicklap)
         assert deltas[update] == pytest.approx(alpha * dphis[update], abs=1e-12)
+    assert data["fallbacks"][0]["step"] == f"{alpha:g}·ΔΦ"
     for update in (1, 3):
         expected = paper_map_delta(dphis[update], GATE, CONFIDENCE, MU, params)
         assert deltas[update] == pytest.approx(expected, abs=1e-9)
@@ -130,8 +141,11 @@ def test_faults_end_in_retries_repairs_or_recorded_fallbacks(server, tmp_path, m
 def test_the_key_never_reaches_any_file_the_run_wrote(server, tmp_path, monkeypatch):
     monkeypatch.setenv("OPENAI_API_KEY", DUMMY_KEY)
     server.push(http_status(401, message="Incorrect API key provided: {key}"))
-    outcome = run(server, tmp_path / "out", tmp_path / "cache", backend="openai")
+    outcome = run(
+        server, tmp_path / "out", tmp_path / "cache", "--allow-fallback", backend="openai"
+    )
     data = result_of(outcome)
+    assert data["status"] == "degraded"
     assert server.requests[-1].headers["authorization"] == f"Bearer {DUMMY_KEY}"
     assert "rejected the API key" in data["fallbacks"][0]["reason"]
     written = [p for d in ("out", "cache") for p in (tmp_path / d).rglob("*") if p.is_file()]

@@ -17,6 +17,8 @@ from qlap_cli.cli.common import (
     backend_settings,
     echo_json,
     make_console,
+    print_error,
+    print_warning,
     user_errors,
 )
 from qlap_cli.errors import QlapError
@@ -52,7 +54,10 @@ def compare_command(
     no_cache: NoCacheOpt = False,
     offline: OfflineOpt = False,
     workers: Annotated[
-        int | None, typer.Option("--workers", min=1, help="Worker processes (default: cores).")
+        int | None,
+        typer.Option(
+            "--workers", min=1, help="Worker processes (default: cores; never more than jobs)."
+        ),
     ] = None,
     max_concurrency: Annotated[
         int,
@@ -65,14 +70,23 @@ def compare_command(
     out: Annotated[
         str, typer.Option("--out", help="Directory for results.csv, summary.json and figures.")
     ] = "qlap-results",
+    wait: Annotated[
+        bool,
+        typer.Option(
+            "--wait", help="If another qlap is writing to --out, wait for it instead of failing."
+        ),
+    ] = False,
     regret: Annotated[bool, typer.Option("--regret", help="Also compute regret.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
-    """Run every (scenario, method, utterance, seed) episode; resume where a run stopped."""
-    from concurrent.futures import ProcessPoolExecutor
+    """Run every (scenario, method, utterance, seed) episode; resume where a run stopped.
 
+    Exits 1 when any row is degraded (a correction fell back to the physical-only step) or
+    failed; rerunning the same command retries exactly those rows.
+    """
     from qlap_cli import outputs
-    from qlap_cli.sweep import execute, plan, report
+    from qlap_cli.sweep import execute, plan, pool, report
+    from qlap_cli.sweep.lock import FolderLock
     from qlap_cli.sweep.results import RESULTS
 
     if seeds is not None and seed_list is not None:
@@ -90,43 +104,55 @@ def compare_command(
         probe = assemble.backend(scns[0], backend, **settings)
         network = bool(getattr(probe, "network", False))
     out_dir = outputs.output_dir(out)
-    jobs = plan.plan(scns, upds, words, seed_values, backend=backend, model=model)
+    jobs = plan.plan(
+        scns,
+        upds,
+        words,
+        seed_values,
+        backend=backend,
+        model=model,
+        api_base=api_base,
+        regret=regret,
+    )
     sweep_settings = plan.SweepSettings(backend=backend, backend_settings=settings, regret=regret)
     console = make_console(stderr=as_json)
-    if network:
-        # Episodes waiting on a model: one process each, so their simulation CPU spreads over
-        # the cores too; forked children inherit the client library the probe imported.
-        executor = ProcessPoolExecutor(max_workers=max_concurrency, mp_context=_fork_context())
-    else:
-        executor = ProcessPoolExecutor(max_workers=workers or execute.default_workers())
+    # Episodes waiting on a model: one process each, so their simulation CPU spreads over the
+    # cores too; forked children inherit the client library the probe imported.
+    slots = max_concurrency if network else workers or execute.default_workers()
+
+    def waiting(holder: str) -> None:
+        typer.echo(f"waiting for qlap (pid {holder}) to finish writing {out_dir}…", err=True)
+
     try:
-        with SweepProgress(len(jobs)) as progress:
+        with FolderLock(out_dir, wait=wait, on_wait=waiting), SweepProgress(len(jobs)) as bar:
             outcome = execute.sweep(
                 jobs,
                 sweep_settings,
                 out_dir,
-                executor=executor,
-                on_start=progress.skip,
-                on_done=progress.advance,
+                make_executor=lambda n: pool.process_pool(min(slots, n), fork=network),
+                on_start=bar.skip,
+                on_done=bar.advance,
+                warn=print_warning,
             )
+            console.print(
+                f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
+                f"{outcome.skipped} already done → {out_dir / RESULTS}"
+            )
+            data = report.write_all(outcome.rows, out_dir, console)
     except KeyboardInterrupt:
-        executor.shutdown(wait=False, cancel_futures=True)
         typer.echo(
             f"interrupted: finished episodes are saved in {out_dir / RESULTS}; "
             "rerun the same command to resume",
             err=True,
         )
         raise typer.Exit(130) from None
-    executor.shutdown()
-    console.print(
-        f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
-        f"{outcome.skipped} already done, {outcome.failed} rows failed"
-        f" → {out_dir / RESULTS}"
-    )
-    data = report.write_all(outcome.rows, out_dir, console)
     if as_json:
         echo_json(data)
-    if data["failed"]:
+    if data["degraded"] or data["failed"]:
+        print_error(
+            f"{data['degraded']} degraded and {data['failed']} failed of {data['episodes']} "
+            f"rows in {out_dir / RESULTS}; rerun the same command to retry them"
+        )
         raise typer.Exit(1)
 
 
@@ -135,23 +161,31 @@ def report_command(
     directory: Annotated[str, typer.Argument(help="The --out directory of a sweep.")],
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
-    """Re-print a sweep's tables and redraw its figures from results.csv (finished or not)."""
+    """Re-print a sweep's tables and redraw its figures from results.csv (finished or not).
+
+    While a compare is still writing the folder, the tables are printed and no file is
+    rewritten.
+    """
     from pathlib import Path
 
     from qlap_cli.sweep import report
+    from qlap_cli.sweep.lock import FolderBusy, FolderLock
 
     out_dir = Path(directory)
-    data = report.write_all(report.rows_from(out_dir), out_dir, make_console(stderr=as_json))
+    rows = report.rows_from(out_dir, warn=print_warning)
+    console = make_console(stderr=as_json)
+    try:
+        with FolderLock(out_dir):
+            data = report.write_all(rows, out_dir, console)
+    except FolderBusy:
+        data = report.write_all(rows, out_dir, console, files=False)
+        typer.echo(
+            "note: a compare is still writing this folder; summary.json and the figures "
+            "were not redrawn",
+            err=True,
+        )
     if as_json:
         echo_json(data)
-
-
-def _fork_context():
-    """Fork where the platform has it (no re-import per worker), else the default."""
-    import multiprocessing
-
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods else None)
 
 
 def _seed_list(text: str) -> list[int]:

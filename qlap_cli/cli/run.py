@@ -17,6 +17,7 @@ from qlap_cli.cli.common import (
     backend_settings,
     echo_json,
     make_console,
+    text_argument,
     user_errors,
 )
 from qlap_cli.errors import QlapError
@@ -51,12 +52,26 @@ def run_command(
     regret: Annotated[
         bool, typer.Option("--regret", help="Also run the oracle episode and report regret.")
     ] = False,
+    allow_fallback: Annotated[
+        bool,
+        typer.Option(
+            "--allow-fallback",
+            help="Exit 0 even if some corrections fell back to the physical-only step.",
+        ),
+    ] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
 ) -> None:
     """Run one closed-loop episode: the robot drives, the simulated human corrects and speaks,
-    the chosen rule learns."""
+    the chosen rule learns.
+
+    If the language backend fails on a correction, that update falls back to the physical-only
+    step and the result is ``degraded``: the files are written, and the command exits 1 unless
+    --allow-fallback is given.
+    """
     from qlap_cli import outputs, runner
 
+    if utterance is not None:
+        utterance = text_argument(utterance, "--utterance")
     scn = assemble.scenario(scenario)
     upd = assemble.updater_option(method, "--method")
     lm = (
@@ -88,6 +103,15 @@ def run_command(
         echo_json(data)
     else:
         _print_run(data, out_dir, render_path)
+    if data["status"] == runner.FAILED:
+        raise QlapError(f"{data['scenario']} {data['method']}: {data['error']}; result not usable")
+    if data["fallbacks"] and not allow_fallback:
+        updates = len(data["weights_per_update"])
+        raise QlapError(
+            f"{len(data['fallbacks'])} of {updates} updates fell back to the physical-only step "
+            f"(status degraded), so this is not a {data['method']} result; rerun once the "
+            f"language backend answers, or pass --allow-fallback to accept it"
+        )
 
 
 def _render_path(render: str):
@@ -124,12 +148,17 @@ def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
     line = f"NMSE {data['nmse']:.4f} (mean per feature {data['nmse_mean']:.4f})"
     if "regret" in data:
         line += f" · regret {data['regret']:.2f}"
+    line += f" · {data['status']}"
+    if data["fallbacks"]:
+        updates = len(data["weights_per_update"])
+        line += f" ({len(data['fallbacks'])} of {updates} updates fell back)"
     console.print(line + f" · {data['wall_s']:.2f} s")
     if data["utterance"]:
         console.print(f"utterance: “{data['utterance']}” via {data['backend']['backend']}")
     for fb in data["fallbacks"]:
         console.print(
-            f"[yellow]update {fb['update']}: physical-only fallback — {fb['reason']}[/yellow]"
+            f"update {fb['update']}: physical-only fallback {fb['step']} — {fb['reason']}",
+            style="yellow",
         )
     if out_dir is not None:
         console.print(f"wrote {out_dir / 'result.json'} and {out_dir / 'trace.csv'}")

@@ -1,7 +1,7 @@
 """Running a sweep: the jobs not yet done, in parallel, each finished one written at once.
 
 A rerun skips jobs whose rows are ``ok`` with the same fingerprint, so an interrupted sweep
-resumes where it stopped.
+resumes where it stopped and rows that were ``degraded`` or ``failed`` are run again.
 """
 
 from __future__ import annotations
@@ -14,6 +14,7 @@ from pathlib import Path
 from typing import Any
 
 from qlap_cli.sweep.plan import Job, SweepSettings
+from qlap_cli.sweep.pool import stop
 from qlap_cli.sweep.results import RESULTS, job_keys, read_results, row_key, write_results
 from qlap_cli.sweep.worker import run_job
 
@@ -23,7 +24,9 @@ class SweepOutcome:
     rows: list[dict[str, Any]]
     ran: int
     skipped: int
-    failed: int
+
+    def count(self, status: str) -> int:
+        return sum(r.get("status") == status for r in self.rows)
 
 
 def sweep(
@@ -31,17 +34,20 @@ def sweep(
     settings: SweepSettings,
     out_dir: Path,
     *,
-    executor: Executor,
+    make_executor: Callable[[int], Executor],
     on_start: Callable[[int], None] | None = None,
     on_done: Callable[[Job, list[dict[str, Any]]], None] | None = None,
+    warn: Callable[[str], None] | None = None,
 ) -> SweepOutcome:
     """Run the jobs not already done in ``out_dir/results.csv``, writing after each one.
 
+    ``make_executor(n)`` gives the executor for the ``n`` jobs to run (never called when none
+    are left); if the sweep is interrupted, its running workers are stopped at once.
     ``on_start(skipped)`` is told how many jobs were already done; ``on_done`` hears each
-    finished job with its rows.
+    finished job with its rows; ``warn`` each line of results.csv that had to be ignored.
     """
     path = out_dir / RESULTS
-    existing = {row_key(r): r for r in read_results(path)}
+    existing = {row_key(r): r for r in read_results(path, warn=warn)}
 
     def done(job: Job) -> bool:
         rows_of = [existing.get(k) for k in job_keys(job)]
@@ -56,34 +62,33 @@ def sweep(
     if on_start is not None:
         on_start(len(jobs) - len(todo))
     rows = dict(existing)
-    failed = 0
-    pending: set[Future] = set()
-    by_future: dict[Future, Job] = {}
-    try:
-        for job in todo:
-            future = executor.submit(run_job, job, settings)
-            by_future[future] = job
-            pending.add(future)
-        while pending:
-            done, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for future in done:
-                job = by_future.pop(future)
-                new_rows = future.result()
-                failed += sum(r["status"] != "ok" for r in new_rows)
-                rows.update({row_key(r): r for r in new_rows})
-                write_results(path, _ordered(rows, jobs))
-                if on_done is not None:
-                    on_done(job, new_rows)
-    except BaseException:
-        for future in pending:
-            future.cancel()
-        raise
+    if todo:
+        executor = make_executor(len(todo))
+        try:
+            pending: set[Future] = set()
+            by_future: dict[Future, Job] = {}
+            for job in todo:
+                future = executor.submit(run_job, job, settings)
+                by_future[future] = job
+                pending.add(future)
+            while pending:
+                finished, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    job = by_future.pop(future)
+                    new_rows = future.result()
+                    rows.update({row_key(r): r for r in new_rows})
+                    write_results(path, _ordered(rows, jobs))
+                    if on_done is not None:
+                        on_done(job, new_rows)
+        except BaseException:
+            stop(executor)
+            raise
+        executor.shutdown()
     planned = {k for j in jobs for k in job_keys(j)}
     return SweepOutcome(
         rows=[r for r in _ordered(rows, jobs) if row_key(r) in planned],
         ran=len(todo),
         skipped=len(jobs) - len(todo),
-        failed=failed,
     )
 
 

@@ -7,6 +7,8 @@ from typing import Any
 
 import numpy as np
 
+from qlap_cli.terminal import inert
+
 FIGURES = ("nmse_by_scenario.png", "convergence.png", "utterances.png")
 
 
@@ -17,6 +19,11 @@ def _pyplot():
     import matplotlib.pyplot as plt
 
     return plt
+
+
+def _label(text: Any) -> str:
+    """Untrusted text as a literal label: control characters escaped, no mathtext ($…$)."""
+    return inert(text, 60).replace("$", r"\$")
 
 
 def _grouped_bars(ax, groups: list[str], methods: list[str], cells: dict, label: str) -> None:
@@ -31,11 +38,11 @@ def _grouped_bars(ax, groups: list[str], methods: list[str], cells: dict, label:
             width,
             yerr=sems,
             capsize=3,
-            label=method,
+            label=_label(method),
         )
     ax.set_xticks(
         x,
-        groups,
+        [_label(g) for g in groups],
         rotation=15 if max(map(len, groups), default=0) > 12 else 0,
         ha="right" if max(map(len, groups), default=0) > 12 else "center",
     )
@@ -47,17 +54,25 @@ def _grouped_bars(ax, groups: list[str], methods: list[str], cells: dict, label:
 
 
 def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
-    """Write the three figures into ``out_dir``; returns their paths."""
+    """Write the three figures into ``out_dir``; returns their paths. Like the tables, they
+    show ok rows only, and say so in a footnote when any row was left out."""
     plt = _pyplot()
     methods = summary["methods"]
     paths = []
+    left = summary["degraded"] + summary["failed"]
+    note = (
+        f"ok rows only: {summary['degraded']} degraded and {summary['failed']} failed rows "
+        f"left out (see results.csv)"
+        if left
+        else ""
+    )
 
     fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(summary["scenarios"]) + 2), 4.2))
     cells = {(c["scenario"], c["method"]): (c["nmse"], c["sem"]) for c in summary["by_scenario"]}
     _grouped_bars(
         ax, summary["scenarios"], methods, cells, "NMSE by scenario (mean ± SEM across utterances)"
     )
-    paths.append(_save(fig, out_dir / FIGURES[0], plt))
+    paths.append(_save(fig, out_dir / FIGURES[0], plt, note))
 
     fig, ax = plt.subplots(figsize=(6, 4.2))
     for entry in summary["convergence"]:
@@ -67,7 +82,7 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
         k = np.array([c["after"] for c in curve])
         mean = np.array([c["nmse"] for c in curve])
         sem = np.array([c["sem"] for c in curve])
-        (line,) = ax.plot(k, mean, marker="o", label=entry["method"])
+        (line,) = ax.plot(k, mean, marker="o", label=_label(entry["method"]))
         ax.fill_between(k, mean - sem, mean + sem, alpha=0.2, color=line.get_color())
     ax.set_xlabel("interventions so far")
     ax.set_ylabel("NMSE (sum form)")
@@ -75,7 +90,7 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
     ax.xaxis.get_major_locator().set_params(integer=True)
     ax.grid(alpha=0.3)
     ax.legend(title="method", fontsize=8)
-    paths.append(_save(fig, out_dir / FIGURES[1], plt))
+    paths.append(_save(fig, out_dir / FIGURES[1], plt, note))
 
     fig, ax = plt.subplots(figsize=(max(7, 1.5 * len(summary["utterances"]) + 2), 4.6))
     cells = {(c["utterance"], c["method"]): (c["nmse"], c["sem"]) for c in summary["by_utterance"]}
@@ -86,12 +101,14 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
         cells,
         "NMSE by utterance (mean ± SEM over scenarios and seeds)",
     )
-    paths.append(_save(fig, out_dir / FIGURES[2], plt))
+    paths.append(_save(fig, out_dir / FIGURES[2], plt, note))
     return paths
 
 
-def _save(fig, path: Path, plt) -> Path:
+def _save(fig, path: Path, plt, note: str = "") -> Path:
     fig.tight_layout()
+    if note:
+        fig.text(0.01, 0.005, note, fontsize=7, color="#a05000", ha="left", va="bottom")
     tmp = path.with_name(f".{path.name}.tmp.png")
     fig.savefig(tmp, dpi=120)
     plt.close(fig)

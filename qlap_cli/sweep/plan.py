@@ -17,6 +17,7 @@ import numpy as np
 import yaml
 
 from qlap_cli.errors import QlapError
+from qlap_cli.fields import load_yaml
 
 # The authors' seed derivation (numpy legacy generator seeded 859), so --seeds 5 gives their five.
 PAPER_SEED_BASE = 859
@@ -34,12 +35,21 @@ def read_utterances(spec: str) -> list[str] | None:
     path = Path(spec)
     if not path.is_file():
         raise QlapError(f"--utterances {spec}: no such file; pass 'paper' or a .txt/.yaml file")
-    text = path.read_text(encoding="utf-8")
+    try:
+        text = path.read_text(encoding="utf-8")
+    except UnicodeDecodeError as err:
+        raise QlapError(
+            f"--utterances {spec}: is not UTF-8 text (byte 0x{err.object[err.start]:02x} at "
+            f"offset {err.start}); save it as UTF-8"
+        ) from None
+    except OSError as err:
+        raise QlapError(f"--utterances {spec}: cannot read the file ({err.strerror})") from None
     if path.suffix.lower() in (".yaml", ".yml"):
         try:
-            data = yaml.safe_load(text)
-        except yaml.YAMLError:
-            raise QlapError(f"--utterances {spec}: not valid YAML") from None
+            data = load_yaml(text)
+        except (yaml.YAMLError, RecursionError) as err:
+            detail = getattr(err, "problem", None) or err
+            raise QlapError(f"--utterances {spec}: not valid YAML ({detail})") from None
         if not isinstance(data, list) or not all(isinstance(u, str) and u.strip() for u in data):
             raise QlapError(f"--utterances {spec}: must be a YAML list of non-empty strings")
         items = [u.strip() for u in data]
@@ -78,20 +88,25 @@ def plan(
     *,
     backend: str | None = None,
     model: str | None = None,
+    api_base: str | None = None,
+    regret: bool = False,
 ) -> list[Job]:
     """All episodes of a sweep, language-free rules once per (scenario, seed).
 
     Each job carries a fingerprint of what its numbers depend on (the scenario file's bytes,
-    and for language rules the backend and model), so a rerun after an edit re-runs the
-    episodes it changed instead of keeping stale rows.
+    whether regret is computed, and for language rules the backend, model and server), so a
+    rerun after a change re-runs the episodes it changed instead of keeping stale rows.
     """
     jobs = []
     for scn in scenarios:
         words = utterances if utterances is not None else list(scn.utterances)
         content = Path(scn.path).read_bytes() if scn.path else b""
-        lm = f"{backend or scn.llm.backend}:{model or scn.llm.model or ''}"
+        lm = (
+            f"{backend or scn.llm.backend}:{model or scn.llm.model or ''}"
+            f"@{api_base or scn.llm.api_base or ''}"
+        )
         for upd in methods:
-            mark = _fingerprint(content, upd.name, lm if upd.uses_language else "")
+            mark = _fingerprint(content, upd.name, lm if upd.uses_language else "", regret)
             for seed in seeds:
                 if upd.uses_language:
                     jobs += [
@@ -104,7 +119,9 @@ def plan(
     return jobs
 
 
-def _fingerprint(content: bytes, method: str, backend: str) -> str:
+def _fingerprint(content: bytes, method: str, backend: str, regret: bool) -> str:
     digest = hashlib.sha256(content)
-    digest.update(f"\0{method}\0{backend}".encode())
+    digest.update(f"\0{method}\0{backend}".encode("utf-8", "surrogatepass"))
+    if regret:  # without, a sweep's fingerprints stay as they were before regret counted
+        digest.update(b"\0regret")
     return digest.hexdigest()[:12]

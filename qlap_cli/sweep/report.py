@@ -12,9 +12,23 @@ from qlap_cli.sweep.results import RESULTS, read_results
 
 
 def _cell(entry: dict[str, Any] | None) -> str:
+    """``mean ± SEM`` of a cell's ok rows, then how many rows were left out of it."""
     if entry is None:
         return "—"
-    return f"{entry['nmse']:.4f} ± {entry['sem']:.4f}"
+    value = "—" if not entry["episodes"] else f"{entry['nmse']:.4f} ± {entry['sem']:.4f}"
+    left = [f"{entry[k]} {k}" for k in ("degraded", "failed") if entry.get(k)]
+    return f"{value} ({', '.join(left)})" if left else value
+
+
+def left_out_line(data: dict[str, Any]) -> str | None:
+    """One line saying how many rows no mean includes, or ``None`` when every row is ok."""
+    if not (data["degraded"] or data["failed"]):
+        return None
+    return (
+        f"{data['degraded']} degraded and {data['failed']} failed of {data['episodes']} rows "
+        f"are left out of every mean (counted in brackets); see status, fallback_reasons "
+        f"and error in results.csv"
+    )
 
 
 def print_summary(data: dict[str, Any], console) -> None:
@@ -43,27 +57,29 @@ def print_summary(data: dict[str, Any], console) -> None:
     for m in methods:
         table.add_row(m, *(f"{p['nmse']:.4f}" for p in curves.get(m, [])))
     console.print(table)
-    if data["failed"]:
-        console.print(
-            f"[red]{data['failed']} of {data['episodes']} rows failed; see results.csv[/red]"
-        )
+    line = left_out_line(data)
+    if line:
+        console.print(line, style="yellow")
 
 
-def write_all(rows: list[dict[str, Any]], out_dir: Path, console) -> dict[str, Any]:
-    """Summary JSON, the three figures and the terminal tables for ``rows``."""
+def write_all(
+    rows: list[dict[str, Any]], out_dir: Path, console, *, files: bool = True
+) -> dict[str, Any]:
+    """Summary JSON, the three figures (unless not ``files``) and the terminal tables."""
     data = summary.summarise(rows)
-    outputs.write_json(out_dir / "summary.json", data)
-    if any(r.get("status") == "ok" for r in rows):
-        figures.draw(data, out_dir)
+    if files:
+        outputs.write_json(out_dir / "summary.json", data)
+        if data["ok"]:
+            figures.draw(data, out_dir)
     print_summary(data, console)
     return data
 
 
-def rows_from(out_dir: Path) -> list[dict[str, Any]]:
+def rows_from(out_dir: Path, warn=None) -> list[dict[str, Any]]:
     path = out_dir / RESULTS
     if not path.is_file():
         raise QlapError(f"{out_dir}: has no {RESULTS}; pass the --out directory of a sweep")
-    rows = read_results(path)
+    rows = read_results(path, warn=warn)
     if not rows:
         raise QlapError(f"{path}: has no result rows yet")
     return rows

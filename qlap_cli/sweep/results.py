@@ -1,10 +1,15 @@
 """``results.csv``: one row per (scenario, method, utterance, seed), rewritten atomically so an
-interrupted sweep always leaves a valid file."""
+interrupted sweep always leaves a valid file.
+
+A file edited or damaged by hand is read as far as it can be trusted: a line with more or fewer
+fields than the header (a truncated last line, a stray comma) is left out with a warning, so its
+episode runs again instead of turning into a junk row.
+"""
 
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
 
@@ -24,21 +29,39 @@ def job_keys(job: Job) -> list[tuple[str, ...]]:
     return [(job.scenario, job.method, u, str(job.seed)) for u in job.reported_under]
 
 
-def read_results(path: Path) -> list[dict[str, Any]]:
-    """Rows of a results.csv (numbers parsed back), or an empty list if there is none yet."""
+def read_results(path: Path, *, warn: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
+    """Rows of a results.csv (numbers parsed back), or an empty list if there is none yet.
+
+    Lines that do not fit the header are left out; ``warn`` hears one line about each.
+    """
     if not path.exists():
         return []
     try:
         with path.open(newline="", encoding="utf-8") as handle:
-            rows = list(csv.DictReader(handle))
+            reader = csv.reader(handle)
+            header = next(reader, [])
+            lines = [(reader.line_num, fields) for fields in reader if fields]
     except (OSError, csv.Error, UnicodeDecodeError) as err:
         raise QlapError(
             f"{path}: cannot read the results ({err}); move it away to start afresh"
         ) from None
-    if rows and not set(KEY_COLUMNS) <= set(rows[0]):
+    if header and not set(KEY_COLUMNS) <= set(header):
         raise QlapError(f"{path}: is not a qlap results file (no {', '.join(KEY_COLUMNS)} columns)")
-    # Keys and labels stay text (an utterance or a fingerprint may look like a number).
-    return [{k: (v if k in TEXT_COLUMNS else _number(v)) for k, v in row.items()} for row in rows]
+    rows = []
+    for line, fields in lines:
+        row = dict(zip(header, fields, strict=False))
+        problem = None
+        if len(fields) != len(header):
+            problem = f"has {len(fields)} fields where the header has {len(header)}"
+        elif not all(row[k] for k in KEY_COLUMNS):
+            problem = f"has an empty {'/'.join(k for k in KEY_COLUMNS if not row[k])}"
+        if problem is not None:
+            if warn is not None:
+                warn(f"{path}: line {line} {problem}; left out, so its episode runs again")
+            continue
+        # Keys and labels stay text (an utterance or a fingerprint may look like a number).
+        rows.append({k: (v if k in TEXT_COLUMNS else _number(v)) for k, v in row.items()})
+    return rows
 
 
 def _number(text: str | None) -> Any:

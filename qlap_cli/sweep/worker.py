@@ -39,7 +39,8 @@ def _oracle(path: str, seed: int) -> Any:
 def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
     """Run one episode and return its result rows (one per utterance it is reported under).
 
-    Any exception becomes a ``failed`` row, so one bad episode never ends a sweep.
+    Any exception becomes a ``failed`` row, so one bad episode never ends a sweep; an episode
+    whose corrections fell back is ``degraded``, with the fallbacks' count and reasons.
     """
     started = time.perf_counter()
     try:
@@ -56,8 +57,8 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
             runner.with_regret(result, _oracle(job.scenario_path, job.seed))
         data = result.as_dict()
         base = {
-            "status": "ok",
-            "error": "",
+            "status": data["status"],
+            "error": data["error"],
             "nmse": data["nmse"],
             "nmse_mean": data["nmse_mean"],
             **{f"nmse_after_{i + 1}": x for i, x in enumerate(data["nmse_per_update"])},

@@ -7,11 +7,26 @@ wherever it sits: ``<file>: <field>: <what is wrong>; <the fix>``.
 from __future__ import annotations
 
 import math
+import reprlib
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
+import yaml
+
 #: Builds the exception for a bad ``field`` (``None`` for the whole file) and a message.
 ErrorFactory = Callable[[str | None, str], Exception]
+
+#: Most values a YAML document may hold once its aliases are expanded (a scenario has hundreds).
+MAX_YAML_VALUES = 1_000_000
+
+_short = reprlib.Repr()
+_short.maxlevel, _short.maxlist, _short.maxtuple, _short.maxdict = 3, 6, 6, 6
+_short.maxstring, _short.maxother, _short.maxlong = 60, 60, 40
+
+
+def short(value: Any) -> str:
+    """A bounded repr for error messages: a huge or deeply aliased value prints in a line."""
+    return _short.repr(value)
 
 
 def describe(value: Any) -> str:
@@ -21,12 +36,65 @@ def describe(value: Any) -> str:
     if isinstance(value, bool):
         return f"the boolean {value}"
     if isinstance(value, str):
-        return f"the text {value!r}"
+        return f"the text {short(value)}"
     if isinstance(value, list):
         return "a list"
     if isinstance(value, Mapping):
         return "a mapping"
-    return f"{type(value).__name__} {value!r}"
+    return f"{type(value).__name__} {short(value)}"
+
+
+class _StrictLoader(yaml.SafeLoader):
+    """YAML's safe loader, except that a key given twice in one mapping is an error (plain
+    YAML silently keeps the last)."""
+
+    def construct_mapping(self, node: yaml.MappingNode, deep: bool = False) -> dict:
+        seen: dict[Any, Any] = {}
+        for key_node, _ in node.value:
+            key = self.construct_object(key_node, deep=deep)
+            try:
+                first = seen.setdefault(key, key_node)
+            except TypeError:  # an unhashable key: the base class reports it
+                break
+            if first is not key_node:
+                raise yaml.constructor.ConstructorError(
+                    "while reading a mapping",
+                    node.start_mark,
+                    f"the key {short(key)} is given twice (first on line "
+                    f"{first.start_mark.line + 1})",
+                    key_node.start_mark,
+                )
+        return super().construct_mapping(node, deep=deep)
+
+
+def load_yaml(text: str) -> Any:
+    """Parse ``text`` as YAML: duplicate keys are a ``yaml.YAMLError``, and so is a document
+    whose aliases expand to more than :data:`MAX_YAML_VALUES` values (a "billion laughs")."""
+    data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
+    if _expanded_size(data, {}) > MAX_YAML_VALUES:
+        raise yaml.YAMLError(
+            f"its aliases expand to more than {MAX_YAML_VALUES} values; write the data out"
+        )
+    return data
+
+
+def _expanded_size(value: Any, memo: dict[int, int]) -> int:
+    """How many values ``value`` holds with every alias expanded, counting each shared node
+    once (so the count takes time linear in the document, not in its expansion)."""
+    if not isinstance(value, list | dict):
+        return 1
+    known = memo.get(id(value))
+    if known is not None:
+        return known
+    memo[id(value)] = 1  # a self-referencing alias counts once
+    items = value.values() if isinstance(value, dict) else value
+    total = 1
+    for item in items:
+        total += _expanded_size(item, memo)
+        if total > MAX_YAML_VALUES:
+            break
+    memo[id(value)] = total
+    return total
 
 
 class FieldReader:
@@ -91,11 +159,11 @@ class FieldReader:
 
     def choice(self, value: Any, where: str, options: Sequence[str]) -> str:
         if value not in options:
-            raise self.error(where, f"is {value!r}; choose one of {', '.join(options)}")
+            raise self.error(where, f"is {short(value)}; choose one of {', '.join(options)}")
         return value
 
     def numbers(self, value: Any, where: str, n: int, shape: str) -> list[float]:
         """Exactly ``n`` numbers, e.g. ``shape="[x, y]"`` for a point."""
         if not isinstance(value, list | tuple) or len(value) != n:
-            raise self.error(where, f"must be {n} numbers {shape}, not {value!r}")
+            raise self.error(where, f"must be {n} numbers {shape}, not {short(value)}")
         return [self.number(x, f"{where}[{i}]") for i, x in enumerate(value)]

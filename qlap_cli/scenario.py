@@ -17,7 +17,7 @@ import numpy as np
 import yaml
 
 from qlap_cli.errors import ScenarioError
-from qlap_cli.fields import FieldReader, describe
+from qlap_cli.fields import FieldReader, describe, load_yaml, short
 
 SCHEMA_VERSION = 1
 
@@ -39,6 +39,8 @@ TOP_LEVEL_KEYS = {
     "notes": "free text",
 }
 FEATURE_KEYS = ("name", "description", "words", "hazard")
+# Learning parameters that divide or scale a variance: 0 makes the update undefined or inert.
+_POSITIVE_LEARNING = ("alpha", "k", "eps_prior", "eps_var", "reference_eps")
 WEIGHT_KEYS = ("initial", "ground_truth", "demonstrator")
 LLM_KEYS = ("backend", "model", "api_base")
 
@@ -144,15 +146,24 @@ def load_scenario(path: str | Path, *, domain_features: FeatureLookup | None = N
     if not path.exists():
         raise ScenarioError(path, None, "no such file; pass the path of a scenario .yaml")
     try:
-        raw = yaml.safe_load(path.read_text(encoding="utf-8"))
+        raw = load_yaml(path.read_text(encoding="utf-8"))
     except yaml.YAMLError as err:
         mark = getattr(err, "problem_mark", None)
         where = f"line {mark.line + 1}" if mark is not None else None
         raise ScenarioError(
-            path, where, f"not valid YAML ({getattr(err, 'problem', err)})"
+            path, where, f"not valid YAML ({getattr(err, 'problem', None) or err})"
         ) from None
-    except (OSError, UnicodeDecodeError) as err:
-        raise ScenarioError(path, None, f"cannot read the file ({err})") from None
+    except RecursionError:
+        raise ScenarioError(path, None, "not valid YAML (nested too deeply)") from None
+    except UnicodeDecodeError as err:
+        raise ScenarioError(
+            path,
+            None,
+            f"is not UTF-8 text (byte 0x{err.object[err.start]:02x} at offset "
+            f"{err.start}); save it as UTF-8",
+        ) from None
+    except OSError as err:
+        raise ScenarioError(path, None, f"cannot read the file ({err.strerror})") from None
     return parse_scenario(raw, path=path, domain_features=domain_features)
 
 
@@ -164,7 +175,9 @@ def parse_scenario(
     top = v.mapping(raw, None, tuple(TOP_LEVEL_KEYS))
     version = top.get("schema_version", SCHEMA_VERSION)
     if version != SCHEMA_VERSION:
-        raise v.error("schema_version", f"is {version!r}; this qlap reads version {SCHEMA_VERSION}")
+        raise v.error(
+            "schema_version", f"is {short(version)}; this qlap reads version {SCHEMA_VERSION}"
+        )
 
     domain = v.string(v.required(top, "domain"), "domain")
     known = None
@@ -179,6 +192,12 @@ def parse_scenario(
     initial = v.weight_vector(v.required(weights, "initial", "weights"), names, "weights.initial")
     truth_raw = v.required(weights, "ground_truth", "weights")
     truth = v.weight_vector(truth_raw, names, "weights.ground_truth")
+    if not np.any(truth):
+        raise v.error(
+            "weights.ground_truth",
+            "is all zeros, which has no direction to measure the NMSE against; give at least "
+            "one non-zero weight",
+        )
     demo = truth
     if weights.get("demonstrator") is not None:
         demo = v.weight_vector(weights["demonstrator"], names, "weights.demonstrator")
@@ -278,11 +297,9 @@ class _Validator(FieldReader):
                     str(m): self.number(x, f"learning.lr.{m}", minimum=0.0) for m, x in lr.items()
                 }
             else:
-                kwargs[key] = self.number(item, f"learning.{key}", minimum=0.0)
-        params = LearningParams(**kwargs)
-        if params.alpha <= 0:
-            raise self.error("learning.alpha", "must be positive")
-        return params
+                positive = key in _POSITIVE_LEARNING
+                kwargs[key] = self.number(item, f"learning.{key}", minimum=0.0, positive=positive)
+        return LearningParams(**kwargs)
 
     def episode(self, value: Any) -> EpisodeSpec:
         value = self.mapping(value, "episode", ("steps", "windows"))

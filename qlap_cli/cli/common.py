@@ -3,18 +3,68 @@
 from __future__ import annotations
 
 import functools
-import json
 import math
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Annotated, Any, TypeVar
 
+import click
 import typer
+from typer.core import TyperGroup
 
 from qlap_cli.errors import QlapError
+from qlap_cli.terminal import inert
+
+#: The longest error line printed (a message quoting a huge value is cut, not printed whole).
+ERROR_CHARS = 2_000
+
+
+def print_error(message: Any) -> None:
+    """``error: message`` as one inert line on stderr, known keys scrubbed."""
+    from qlap_cli import keys
+
+    typer.echo(f"error: {inert(keys.scrub(str(message)), ERROR_CHARS)}", err=True)
+
+
+def print_warning(message: Any) -> None:
+    """``warning: message`` as one inert line on stderr."""
+    typer.echo(f"warning: {inert(message, ERROR_CHARS)}", err=True)
+
+
+class OneLineErrors(TyperGroup):
+    """Bad flags (a value out of range, a missing option) end in one ``error:`` line naming the
+    flag and pointing at ``--help``, like every other bad input, instead of a usage box."""
+
+    def main(self, args: Sequence[str] | None = None, **kwargs: Any) -> Any:
+        standalone = kwargs.pop("standalone_mode", True)
+        try:
+            result = super().main(args, standalone_mode=False, **kwargs)
+            if not standalone:
+                return result
+            code = result if isinstance(result, int) else 0  # typer.Exit(n) comes back as n
+        except click.exceptions.NoArgsIsHelpError as err:
+            err.show()
+            code = 0
+        except click.ClickException as err:
+            if not standalone:
+                raise
+            where = err.ctx.command_path if getattr(err, "ctx", None) else "qlap"
+            message = " ".join(err.format_message().split())
+            print_error(f"{message[:1].lower()}{message[1:]} (see `{where} --help`)")
+            code = err.exit_code
+        except click.exceptions.Abort:
+            if not standalone:
+                raise
+            print_error("aborted")
+            code = 1
+        if standalone:
+            sys.exit(code)
+        return code
+
 
 app = typer.Typer(
     name="qlap",
+    cls=OneLineErrors,
     help="QuickLAP: learn a robot's reward weights from physical corrections and language.",
     no_args_is_help=True,
     add_completion=False,
@@ -33,7 +83,7 @@ def user_errors(func: F) -> F:
         try:
             return func(*args, **kwargs)
         except QlapError as err:
-            typer.echo(f"error: {err}", err=True)
+            print_error(err)
             raise typer.Exit(1) from None
         except KeyboardInterrupt:
             typer.echo("interrupted", err=True)
@@ -43,7 +93,22 @@ def user_errors(func: F) -> F:
 
 
 def echo_json(data: Any) -> None:
-    typer.echo(json.dumps(data, indent=2, allow_nan=False))
+    """``data`` as standard JSON on stdout (NaN as null, known keys scrubbed)."""
+    from qlap_cli import keys
+    from qlap_cli.outputs import json_text
+
+    typer.echo(keys.scrub(json_text(data)))
+
+
+def text_argument(value: str, flag: str) -> str:
+    """``value`` from the command line, or a one-line error if its bytes were not UTF-8."""
+    bad = next((c for c in value if "\udc80" <= c <= "\udcff"), None)
+    if bad is not None:
+        raise QlapError(
+            f"{flag}: is not UTF-8 text (byte 0x{ord(bad) - 0xDC00:02x}); "
+            f"pass the words in UTF-8 (check the terminal's locale)"
+        )
+    return value
 
 
 def parse_assignments(items: list[str], names: tuple[str, ...], flag: str) -> dict[str, float]:
@@ -101,8 +166,7 @@ def backend_settings(
 
 
 def make_console(stderr: bool = False):
-    """A console for tables: the terminal's width, or 120 columns when output is piped."""
-    from rich.console import Console
+    """A console for tables (see :func:`qlap_cli.terminal.console`): prints text literally."""
+    from qlap_cli.terminal import console
 
-    stream = sys.stderr if stderr else sys.stdout
-    return Console(stderr=stderr, width=None if stream.isatty() else 120)
+    return console(stderr)

@@ -9,6 +9,7 @@ import typer
 
 from qlap_cli import assemble, plugins
 from qlap_cli.cli.common import (
+    ERROR_CHARS,
     ApiBaseOpt,
     BackendOpt,
     CacheOpt,
@@ -19,9 +20,11 @@ from qlap_cli.cli.common import (
     echo_json,
     make_console,
     parse_assignments,
+    text_argument,
     user_errors,
 )
 from qlap_cli.errors import QlapError
+from qlap_cli.terminal import inert
 
 
 @user_errors
@@ -67,6 +70,8 @@ def parse_command(
     from qlap_cli.explain import PARSE_METHODS, explain
     from qlap_cli.interpreter import Interpreter
 
+    if text is not None:
+        text = text_argument(text, "TEXT")
     scn = assemble.scenario(scenario)
     names = scn.feature_names
     changes = parse_assignments(dphi or [], names, "--dphi")
@@ -79,7 +84,8 @@ def parse_command(
     )
     if audio_path is not None:
         text = _transcribe(lm, audio_path)
-        typer.echo(f"transcript: {text}", err=as_json)  # stdout stays pure JSON with --json
+        # stdout stays pure JSON with --json
+        typer.echo(f"transcript: {inert(text, ERROR_CHARS)}", err=as_json)
     interpreter = Interpreter(lm, scn.features, scn.environment)
     registry = plugins.updaters()
     updaters = {n: registry.get(n).load() for n in PARSE_METHODS if n in registry}

@@ -1,15 +1,21 @@
 """A loopback server that speaks the OpenAI chat-completions protocol, for offline tests.
 
 It answers LM_att prompts with a scripted gate and LM_pref prompts with a scripted μ and
-confidence, and can be told to misbehave first (HTTP errors, malformed replies, slow answers).
-Every request is recorded, so a test can count exactly what reached the "network".
+confidence, and can be told to misbehave first (HTTP errors, malformed replies, slow answers,
+a body dripped byte by byte, silence, a reset connection, gzip bodies). Every request is
+recorded, so a test can count exactly what reached the "network". Nothing it does outlives
+the ``with`` block: a silent or dripping answer stops when the server does.
 """
 
 from __future__ import annotations
 
+import gzip
 import json
+import socket
+import struct
 import threading
 import time
+import zlib
 from collections import deque
 from dataclasses import dataclass, field
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
@@ -25,16 +31,25 @@ class Fault:
 
     ``status``: answer with that HTTP error (``retry_after`` sets the header, ``{key}`` in
     ``message`` is replaced by the bearer token received, as real servers do); ``content``: a
-    well-formed completion whose text is this; ``body``: these raw bytes as the HTTP body;
-    ``delay``: sleep this long first (then answer correctly unless another field says otherwise).
+    well-formed completion whose text is this (``{key}`` replaced too: a server that echoes the
+    key); ``body``: these raw bytes as the HTTP body; ``delay``: sleep this long first (then
+    answer correctly unless another field says otherwise). ``drip``: send the answer one byte
+    every ``drip`` seconds; ``silent``: read the request and never answer; ``reset``: read the
+    request and reset the connection; ``gzip``: compress the answer (``Content-Encoding:
+    gzip``); ``headers``: extra response headers.
     """
 
     status: int | None = None
-    retry_after: float | None = None
+    retry_after: float | str | None = None
     message: str = "fake error"
     content: str | None = None
     body: bytes | None = None
     delay: float = 0.0
+    drip: float | None = None
+    silent: bool = False
+    reset: bool = False
+    gzip: bool = False
+    headers: tuple[tuple[str, str], ...] = ()
 
 
 def status(code: int, retry_after: float | None = 0, message: str = "fake error") -> Fault:
@@ -47,6 +62,18 @@ def content(text: str) -> Fault:
 
 def slow(seconds: float) -> Fault:
     return Fault(delay=seconds)
+
+
+def gzip_bomb(expanded: int) -> bytes:
+    """A gzip body of zeros that expands to ``expanded`` bytes (about 1000 times its size)."""
+    out = gzip.compress(b"", mtime=0)[:10]  # the gzip header alone
+    packer = zlib.compressobj(9, zlib.DEFLATED, -15)
+    chunk = bytes(1 << 20)
+    parts = [out]
+    for _ in range(expanded // len(chunk)):
+        parts.append(packer.compress(chunk))
+    parts.append(packer.flush())
+    return b"".join(parts)  # no trailer: the reader gives up long before it would need one
 
 
 @dataclass
@@ -82,7 +109,9 @@ class FakeOpenAI:
         self.busy_s = 0.0  # summed time spent answering: what a serial client would wait
         self._in_flight = 0
         self._faults: deque[Fault] = deque()
+        self.always: Fault | None = None  # used for every request once the queue is empty
         self._lock = threading.Lock()
+        self._stopped = threading.Event()
         self._httpd: ThreadingHTTPServer | None = None
 
     # -- control -----------------------------------------------------------------------
@@ -104,20 +133,30 @@ class FakeOpenAI:
         return f"http://127.0.0.1:{self._httpd.server_address[1]}/v1"
 
     def __enter__(self) -> FakeOpenAI:
-        self._httpd = ThreadingHTTPServer(("127.0.0.1", 0), _handler(self))
+        self._stopped.clear()
+        self._httpd = ThreadingHTTPServer(("127.0.0.1", self._port), _handler(self))
         self._httpd.daemon_threads = True
         threading.Thread(target=self._httpd.serve_forever, daemon=True).start()
         return self
 
     def __exit__(self, *exc: object) -> None:
         assert self._httpd is not None
+        self._stopped.set()
         self._httpd.shutdown()
         self._httpd.server_close()
+
+    _port = 0
+
+    def restart(self) -> None:
+        """Come back on the same port after ``__exit__`` (a server that was down recovers)."""
+        assert self._httpd is not None
+        self._port = self._httpd.server_address[1]
+        self.__enter__()
 
     # -- behaviour ---------------------------------------------------------------------
     def _next_fault(self) -> Fault | None:
         with self._lock:
-            return self._faults.popleft() if self._faults else None
+            return self._faults.popleft() if self._faults else self.always
 
     def _record(self, entry: Recorded) -> None:
         with self._lock:
@@ -162,7 +201,13 @@ def _handler(server: FakeOpenAI) -> type[BaseHTTPRequestHandler]:
             # A client that timed out hangs up while a slow answer is being written.
             try:
                 super().handle()
-            except (BrokenPipeError, ConnectionResetError):
+            except (BrokenPipeError, ConnectionResetError, ValueError, OSError):
+                pass
+
+        def finish(self) -> None:
+            try:
+                super().finish()
+            except (BrokenPipeError, ConnectionResetError, ValueError, OSError):
                 pass
 
         def do_POST(self) -> None:
@@ -183,14 +228,25 @@ def _handler(server: FakeOpenAI) -> type[BaseHTTPRequestHandler]:
             headers = {k.lower(): v for k, v in self.headers.items()}
             server._record(Recorded(path, headers, body, raw))
             fault = server._next_fault() or Fault()
+            self.fault = fault
             delay = server.delay + fault.delay
             if delay:
                 time.sleep(delay)
+            if fault.silent:
+                server._stopped.wait(60)
+                self.close_connection = True
+                return None
+            if fault.reset:
+                self.connection.setsockopt(
+                    socket.SOL_SOCKET, socket.SO_LINGER, struct.pack("ii", 1, 0)
+                )
+                self.connection.close()
+                return None
+            token = headers.get("authorization", "").removeprefix("Bearer ")
             if fault.status is not None:
                 extra = {}
                 if fault.retry_after is not None:
                     extra["Retry-After"] = str(fault.retry_after)
-                token = headers.get("authorization", "").removeprefix("Bearer ")
                 text = f"{fault.message.replace('{key}', token)} ({fault.status})"
                 error = {"error": {"message": text, "type": "fake"}}
                 return self._send(fault.status, json.dumps(error).encode(), extra)
@@ -201,16 +257,29 @@ def _handler(server: FakeOpenAI) -> type[BaseHTTPRequestHandler]:
             if path != CHAT or body is None:
                 return self._send(404, b'{"error": {"message": "not found"}}')
             text = fault.content if fault.content is not None else server._chat_reply(body)
+            text = text.replace("{key}", token)
             self._send(200, json.dumps(completion(body.get("model", "fake"), text)).encode())
 
         def _send(self, code: int, payload: bytes, headers: dict[str, str] | None = None) -> None:
+            fault = self.fault
+            if fault.gzip:
+                payload = gzip.compress(payload)
             self.send_response(code)
             self.send_header("Content-Type", "application/json")
             self.send_header("Content-Length", str(len(payload)))
-            for name, value in (headers or {}).items():
+            if fault.gzip:
+                self.send_header("Content-Encoding", "gzip")
+            for name, value in [*(headers or {}).items(), *fault.headers]:
                 self.send_header(name, value)
             self.end_headers()
-            self.wfile.write(payload)
+            if fault.drip is None:
+                self.wfile.write(payload)
+                return
+            for i in range(len(payload)):
+                if server._stopped.wait(fault.drip):
+                    return
+                self.wfile.write(payload[i : i + 1])
+                self.wfile.flush()
 
     return Handler
 

@@ -296,9 +296,10 @@ class LiteLLMBackend(ChatBackend):
     def _with_retries(self, call: Callable[[], str]) -> tuple[str, int]:
         """``call()``'s reply (scrubbed) and the attempts it took.
 
-        Each attempt ends by its deadline (``timeout``, connect to last byte); retries stop
-        after ``max_retries`` or when another attempt would not end within the request's
-        budget of (max_retries + 1) × timeout; an endpoint whose breaker is open is not called.
+        Each attempt ends by its deadline (``timeout``, connect to last byte) and no wait
+        between attempts is longer than ``timeout`` either, so a request with its retries
+        takes at most (2 × max_retries + 1) × timeout. An endpoint whose breaker is open is
+        not called.
         """
         from qlap_litellm import transport
 
@@ -306,7 +307,6 @@ class LiteLLMBackend(ChatBackend):
         blocked = BREAKER.blocked(endpoint, self.breaker)
         if blocked:
             raise BackendError(f"{self.name} backend: {endpoint}: {blocked}")
-        budget_end = time.monotonic() + self.timeout * (self.max_retries + 1)
         for attempt in itertools.count(1):
             try:
                 with transport.deadline(self.timeout):
@@ -314,9 +314,8 @@ class LiteLLMBackend(ChatBackend):
             except QlapError:
                 raise
             except Exception as err:  # the client's errors, never a crash of the episode
-                wait = min(self._delay(attempt, err), budget_end - time.monotonic() - self.timeout)
-                if _retryable(err) and attempt <= self.max_retries and wait >= 0:
-                    time.sleep(wait)
+                if _retryable(err) and attempt <= self.max_retries:
+                    time.sleep(min(self._delay(attempt, err), self.timeout))
                     continue
                 BREAKER.failed(endpoint, self.breaker, _label(err))
                 raise BackendError(self._explain(err, attempt)) from None

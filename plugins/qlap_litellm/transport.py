@@ -31,7 +31,8 @@ MAX_REPLY_BYTES = 1 << 20
 # What qlap decodes itself (zlib window bits); anything else is refused.
 _ENCODINGS = {"identity": None, "gzip": 31, "x-gzip": 31, "deflate": 15}
 
-_deadline: ContextVar[float | None] = ContextVar("qlap_request_deadline", default=None)
+# [seconds allowed, monotonic end]: the end is set by the request's first socket operation.
+_deadline: ContextVar[list[float | None] | None] = ContextVar("qlap_deadline", default=None)
 
 
 class ReplyTooLarge(httpx.TransportError):
@@ -44,8 +45,10 @@ class UnsupportedEncoding(httpx.TransportError):
 
 @contextmanager
 def deadline(seconds: float) -> Iterator[None]:
-    """Every request sent from this thread inside the block ends within ``seconds``."""
-    token = _deadline.set(time.monotonic() + seconds)
+    """The request sent from this thread inside the block ends within ``seconds`` of its
+    connecting (or, on a pooled connection, of its first byte sent): the client library's
+    own start-up before that is not the server's time."""
+    token = _deadline.set([seconds, None])
     try:
         yield
     finally:
@@ -54,10 +57,12 @@ def deadline(seconds: float) -> Iterator[None]:
 
 def _left(timeout: float | None, expired: type[Exception]) -> float | None:
     """``timeout`` cut to the time left before the deadline; raise ``expired`` past it."""
-    end = _deadline.get()
-    if end is None:
+    state = _deadline.get()
+    if state is None:
         return timeout
-    left = end - time.monotonic()
+    if state[1] is None:
+        state[1] = time.monotonic() + state[0]
+    left = state[1] - time.monotonic()
     if left <= 0:
         raise expired("the request's deadline passed")
     return left if timeout is None else min(timeout, left)

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from qlap_cli.fields import ErrorFactory, FieldReader
+from qlap_cli.fields import ErrorFactory, FieldReader, short
 
 FEATURES = (
     "speed_desirability",
@@ -374,7 +374,7 @@ class _Parser(FieldReader):
 
     def point(self, value: Any, where: str, *, positive: bool = False) -> list[float]:
         if not isinstance(value, list | tuple) or len(value) != 2:
-            raise self.error(where, f"must be 2 numbers [x, y], not {value!r}")
+            raise self.error(where, f"must be 2 numbers [x, y], not {short(value)}")
         return [self.number(x, f"{where}[{i}]", positive=positive) for i, x in enumerate(value)]
 
     def points(self, value: Any, where: str, road: Road) -> list[tuple[float, float]]:

@@ -8,7 +8,6 @@ import sys
 from collections.abc import Callable, Sequence
 from typing import Annotated, Any, TypeVar
 
-import click
 import typer
 from typer.core import TyperGroup
 
@@ -31,6 +30,10 @@ def print_warning(message: Any) -> None:
     typer.echo(f"warning: {inert(message, ERROR_CHARS)}", err=True)
 
 
+# typer parses with its own copy of click; its exceptions share click's base class.
+_CLICK_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
+
+
 class OneLineErrors(TyperGroup):
     """Bad flags (a value out of range, a missing option) end in one ``error:`` line naming the
     flag and pointing at ``--help``, like every other bad input, instead of a usage box."""
@@ -42,17 +45,17 @@ class OneLineErrors(TyperGroup):
             if not standalone:
                 return result
             code = result if isinstance(result, int) else 0  # typer.Exit(n) comes back as n
-        except click.exceptions.NoArgsIsHelpError as err:
-            err.show()
-            code = 0
-        except click.ClickException as err:
+        except _CLICK_ERROR as err:
             if not standalone:
                 raise
+            if type(err).__name__ == "NoArgsIsHelpError":  # bare `qlap`: the help, as asked
+                err.show()
+                sys.exit(0)
             where = err.ctx.command_path if getattr(err, "ctx", None) else "qlap"
             message = " ".join(err.format_message().split())
             print_error(f"{message[:1].lower()}{message[1:]} (see `{where} --help`)")
             code = err.exit_code
-        except click.exceptions.Abort:
+        except typer.Abort:
             if not standalone:
                 raise
             print_error("aborted")

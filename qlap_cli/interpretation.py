@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from qlap_cli.errors import InterpretationError
+from qlap_cli.fields import short
 from qlap_cli.scenario import FeatureSpec
 
 # The paper's LM_pref prompt asks for mu between 0 and 6; signed shifts are allowed (the
@@ -81,7 +82,7 @@ def validate_vector(
         unknown = [k for k in value if k not in names]
         if unknown:
             raise InterpretationError(
-                f"'{key}' names unknown features: {', '.join(map(str, unknown))}"
+                f"'{key}' names unknown features: {', '.join(short(k) for k in unknown[:5])}"
             )
         missing = [n for n in names if n not in value]
         if missing:
@@ -98,7 +99,7 @@ def validate_vector(
     out = np.empty(len(names))
     for i, (name, item) in enumerate(zip(names, items, strict=True)):
         if isinstance(item, bool) or not isinstance(item, int | float):
-            raise InterpretationError(f"'{key}' for {name} is {item!r}, not a number")
+            raise InterpretationError(f"'{key}' for {name} is {short(item)}, not a number")
         if not math.isfinite(item):
             raise InterpretationError(f"'{key}' for {name} is {item}, not a finite number")
         if (low is not None and item < low) or (high is not None and item > high):

@@ -19,6 +19,7 @@ from typing import Annotated
 import typer
 
 from qlap_cli.errors import BackendError, QlapError
+from qlap_cli.terminal import inert
 
 KEYS_FILE = "keys.json"
 # Environment variables whose values are secrets a client library may read on its own.
@@ -143,7 +144,7 @@ def set_command(
     except QlapError as err:
         typer.echo(f"error: {err}", err=True)
         raise typer.Exit(1) from None
-    typer.echo(f"stored key '{name}' in {path}")
+    typer.echo(f"stored key '{inert(name)}' in {path}")
 
 
 @keys_app.command("list")
@@ -157,7 +158,7 @@ def list_command() -> None:
     if not names:
         typer.echo(f"no keys stored in {keys_path()}; add one with `qlap keys set openai`")
     for name in names:
-        typer.echo(name)
+        typer.echo(inert(name))
 
 
 @keys_app.command("path")

@@ -1,3 +1,4 @@
+import os
 import sys
 
 import numpy as np
@@ -7,6 +8,9 @@ import pytest
 def pytest_configure(config):
     # Entry-point plugins installed on the machine must not leak into the tests.
     sys._called_from_test = True
+    # As qlap does before importing litellm (tests import it directly to skip without it):
+    # otherwise a background thread retries a price-map download and logs into later tests.
+    os.environ.setdefault("LITELLM_LOCAL_MODEL_COST_MAP", "True")
 
 
 @pytest.fixture(autouse=True)

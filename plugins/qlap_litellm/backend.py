@@ -42,7 +42,7 @@ OLLAMA_API_BASE = "http://127.0.0.1:11434/v1"
 MAX_BACKOFF_S = 30.0  # no wait between two attempts is longer, whatever a server's Retry-After
 MAX_RETRIES = 10
 MAX_TIMEOUT_S = 3600.0
-DEFAULT_BREAKER = 3  # failed requests in a row before an endpoint is no longer called
+DEFAULT_BREAKER = 5  # failed attempts in a row before an endpoint is no longer called
 
 _import_lock = threading.Lock()
 _litellm_module: Any = None
@@ -298,27 +298,30 @@ class LiteLLMBackend(ChatBackend):
 
         Each attempt ends by its deadline (``timeout``, connect to last byte) and no wait
         between attempts is longer than ``timeout`` either, so a request with its retries
-        takes at most (2 × max_retries + 1) × timeout. An endpoint whose breaker is open is
-        not called.
+        takes at most (2 × max_retries + 1) × timeout. An endpoint whose breaker is open (after
+        ``breaker`` failed attempts in a row) is not called: the request fails at once, or,
+        if it opened during this request's retries, with the last attempt's error.
         """
         from qlap_litellm import transport
 
         endpoint = redact_url(self.api_base) or self._provider_label()
-        blocked = BREAKER.blocked(endpoint, self.breaker)
-        if blocked:
-            raise BackendError(f"{self.name} backend: {endpoint}: {blocked}")
+        failure: BackendError | None = None
         for attempt in itertools.count(1):
+            blocked = BREAKER.blocked(endpoint, self.breaker)
+            if blocked:
+                raise failure or BackendError(f"{self.name} backend: {endpoint}: {blocked}")
             try:
                 with transport.deadline(self.timeout):
                     reply = call()
             except QlapError:
                 raise
             except Exception as err:  # the client's errors, never a crash of the episode
+                BREAKER.failed(endpoint, self.breaker, _label(err))
+                failure = BackendError(self._explain(err, attempt))
                 if _retryable(err) and attempt <= self.max_retries:
                     time.sleep(min(self._delay(attempt, err), self.timeout))
                     continue
-                BREAKER.failed(endpoint, self.breaker, _label(err))
-                raise BackendError(self._explain(err, attempt)) from None
+                raise failure from None
             BREAKER.succeeded(endpoint)
             return self.scrub(reply), attempt
         raise AssertionError("unreachable")

@@ -1,14 +1,14 @@
-"""A circuit breaker per endpoint: after N requests in a row failed, stop calling it for a while.
+"""A circuit breaker per endpoint: after N attempts in a row failed, stop calling it a while.
 
 A sweep against a dead server would otherwise spend every correction's full retry budget
 (seconds to minutes) before falling back. Once the breaker is open, requests to that endpoint
 fail at once, so the remaining corrections fall back and their rows are marked ``degraded``
-quickly; a rerun retries them. After :data:`COOLDOWN_S` one request is let through again, and
+quickly; a rerun retries them. After :data:`COOLDOWN_S` one attempt is let through again, and
 a success closes the breaker.
 
 State lives in the process: in a sweep, each worker process counts its own failures, so at
-most (workers × N) requests fail before every worker stops calling. Workers run in parallel, so
-that costs no more wall time than one worker's N.
+most (workers × N) attempts fail before every worker stops calling. Workers run in parallel,
+so that costs no more wall time than one worker's N.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ class _State:
 
 
 class CircuitBreaker:
-    """Counts consecutive failed requests per endpoint (thread-safe)."""
+    """Counts consecutive failed attempts per endpoint (thread-safe)."""
 
     def __init__(self, cooldown: float = COOLDOWN_S) -> None:
         self.cooldown = cooldown
@@ -53,7 +53,7 @@ class CircuitBreaker:
                 state.opened_at = time.monotonic()  # this caller is the probe
                 return None
             return (
-                f"stopped calling it after {state.failures} failed requests in a row "
+                f"stopped calling it after {state.failures} failed attempts in a row "
                 f"(last: {state.last}); it is tried again in {self.cooldown - waited:.0f} s"
             )
 

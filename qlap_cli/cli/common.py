@@ -48,9 +48,9 @@ class OneLineErrors(TyperGroup):
         except _CLICK_ERROR as err:
             if not standalone:
                 raise
-            if type(err).__name__ == "NoArgsIsHelpError":  # bare `qlap`: the help, as asked
+            if type(err).__name__ == "NoArgsIsHelpError":  # bare `qlap`: the help, as before
                 err.show()
-                sys.exit(0)
+                sys.exit(err.exit_code)
             where = err.ctx.command_path if getattr(err, "ctx", None) else "qlap"
             message = " ".join(err.format_message().split())
             print_error(f"{message[:1].lower()}{message[1:]} (see `{where} --help`)")

@@ -169,21 +169,22 @@ def report_command(
     from pathlib import Path
 
     from qlap_cli.sweep import report
-    from qlap_cli.sweep.lock import FolderBusy, FolderLock
+    from qlap_cli.sweep.lock import FolderLock
 
     out_dir = Path(directory)
     rows = report.rows_from(out_dir, warn=print_warning)
     console = make_console(stderr=as_json)
+    lock = FolderLock(out_dir)
     try:
-        with FolderLock(out_dir):
-            data = report.write_all(rows, out_dir, console)
-    except FolderBusy:
+        lock.acquire()
+    except QlapError as err:  # a compare still writing there, or a folder we cannot write
         data = report.write_all(rows, out_dir, console, files=False)
-        typer.echo(
-            "note: a compare is still writing this folder; summary.json and the figures "
-            "were not redrawn",
-            err=True,
-        )
+        print_warning(f"{err}; the tables are printed, summary.json and figures not redrawn")
+    else:
+        try:
+            data = report.write_all(rows, out_dir, console)
+        finally:
+            lock.release()
     if as_json:
         echo_json(data)
 

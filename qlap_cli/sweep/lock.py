@@ -45,7 +45,13 @@ class FolderLock:
             return "unknown"
 
     def acquire(self) -> FolderLock:
-        fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o644)
+        except OSError as err:
+            raise QlapError(
+                f"--out {self.directory}: cannot create {LOCK_FILE} there ({err.strerror}); "
+                f"choose a folder you can write to"
+            ) from None
         try:
             if not _try_lock(fd):
                 holder = self.holder()

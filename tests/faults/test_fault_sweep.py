@@ -64,9 +64,9 @@ def test_a_dead_server_gives_degraded_rows_and_the_rerun_retries_them(tmp_path, 
         assert {r["status"] for r in quicklap} == {"degraded"}
         assert all(r["fallbacks"] == "2" and "HTTP 500" in r["fallback_reasons"] for r in quicklap)
         assert {r["status"] for r in table if r["method"] == "phri"} == {"ok"}
-        # The breaker: each of the 2 workers stops after 3 failed requests (2 attempts each),
-        # instead of 6 episodes × 2 corrections × 2 attempts = 24.
-        assert server.count() <= 2 * 3 * 2
+        # The breaker: each of the 2 workers stops after 5 failed attempts, instead of
+        # 6 episodes × 2 corrections × 2 attempts = 24.
+        assert server.count() <= 2 * 5
         assert any("stopped calling it" in r["fallback_reasons"] for r in quicklap)
         summary = json.loads((out / "summary.json").read_text())
         assert (summary["ok"], summary["degraded"], summary["failed"]) == (6, 6, 0)

@@ -49,13 +49,13 @@ def dead_url() -> str:
         return f"http://127.0.0.1:{sock.getsockname()[1]}/v1"
 
 
-def dead_sweep(breaker: str) -> tuple[float, str]:
+def dead_sweep(breaker: str, backend: str = "local") -> tuple[float, str]:
     with tempfile.TemporaryDirectory() as out:
         started = time.perf_counter()
         done = qlap(
             *("compare", str(ROOT / "scenarios" / "driving" / "c.yaml"), "--methods", "quicklap"),
-            *("--seeds", "4", "-b", "local", "--model", "m", "--api-base", dead_url()),
-            *("--no-cache", "--out", out),
+            *("--seeds", "4", "-b", backend, "--model", "m", "--api-base", dead_url()),
+            *("--no-cache", "--out", out, "--max-concurrency", "8", "--workers", "8"),
             env={"QLAP_LLM_BREAKER": breaker},
         )
         wall = time.perf_counter() - started
@@ -95,6 +95,8 @@ def main() -> None:
     for label, breaker in (("no breaker", "0"), ("breaker (5 failures)", "5")):
         wall, line = dead_sweep(breaker)
         print(f"  {label:22s} {wall:6.1f} s   {line[:100]}")
+    wall, _ = dead_sweep("5", backend="mock")
+    print(f"  {'mock backend (floor)':22s} {wall:6.1f} s   the same sweep's simulation alone")
 
     normal, _ = peak_rss_mb(None)
     bomb_bytes = gzip_bomb(1 << 30)

@@ -6,6 +6,7 @@ One module per command group; the commands are added to :data:`app` here, in the
 
 from __future__ import annotations
 
+import gc
 import sys
 
 import pluggy
@@ -33,7 +34,12 @@ __all__ = ["app", "main"]
 
 def main() -> None:
     """Console-script entry point."""
-    app(prog_name="qlap")
+    try:
+        app(prog_name="qlap")
+    finally:
+        # litellm's object graph takes seconds to garbage-collect at interpreter exit (even
+        # after Ctrl-C); frozen objects are skipped, and the process is ending anyway.
+        gc.freeze()
 
 
 # Third-party plugins may add commands; loading them here keeps `qlap --help` complete.

@@ -106,7 +106,7 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
 
 
 def _save(fig, path: Path, plt, note: str = "") -> Path:
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.04, 1, 1) if note else None)
     if note:
         fig.text(0.01, 0.005, note, fontsize=7, color="#a05000", ha="left", va="bottom")
     tmp = path.with_name(f".{path.name}.tmp.png")

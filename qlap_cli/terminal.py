@@ -38,14 +38,20 @@ def inert(value: Any, limit: int | None = None) -> str:
 
 class SafeConsole(Console):
     """A rich console that prints every string literally: no markup, no emoji codes, no
-    highlighting, control characters escaped. Style comes only from ``style=`` arguments."""
+    highlighting, control characters escaped, known keys scrubbed. Style comes only from
+    ``style=`` arguments."""
 
     def __init__(self, **kwargs: Any) -> None:
+        from qlap_cli import keys
+
         super().__init__(markup=False, emoji=False, highlight=False, **kwargs)
+        self._secrets = keys.known_secrets()
 
     def render_str(self, text: str, **kwargs: Any) -> Text:
+        from qlap_cli import keys
+
         kwargs.update(markup=False, emoji=False, highlight=False)
-        return super().render_str(inert(text), **kwargs)
+        return super().render_str(inert(keys.scrub(text, self._secrets)), **kwargs)
 
 
 def console(stderr: bool = False) -> SafeConsole:

@@ -23,6 +23,7 @@ from qlap_cli.cli.common import (
 )
 from qlap_cli.errors import QlapError
 from qlap_cli.progress import SweepProgress
+from qlap_cli.terminal import inert
 
 
 @user_errors
@@ -121,7 +122,9 @@ def compare_command(
     slots = max_concurrency if network else workers or execute.default_workers()
 
     def waiting(holder: str) -> None:
-        typer.echo(f"waiting for qlap (pid {holder}) to finish writing {out_dir}…", err=True)
+        typer.echo(
+            f"waiting for qlap (pid {inert(holder, 20)}) to finish writing {out_dir}…", err=True
+        )
 
     try:
         with FolderLock(out_dir, wait=wait, on_wait=waiting), SweepProgress(len(jobs)) as bar:

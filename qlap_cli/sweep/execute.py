@@ -25,9 +25,6 @@ class SweepOutcome:
     ran: int
     skipped: int
 
-    def count(self, status: str) -> int:
-        return sum(r.get("status") == status for r in self.rows)
-
 
 def sweep(
     jobs: list[Job],

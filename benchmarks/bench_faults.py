@@ -59,7 +59,7 @@ def dead_sweep(breaker: str, backend: str = "local") -> tuple[float, str]:
             env={"QLAP_LLM_BREAKER": breaker},
         )
         wall = time.perf_counter() - started
-    return wall, done.stderr.strip().splitlines()[-1]
+    return wall, (done.stderr.strip().splitlines() or ["ok"])[-1]
 
 
 def peak_rss_mb(fault: Fault | None) -> tuple[float, str]:

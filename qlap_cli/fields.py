@@ -130,6 +130,8 @@ class FieldReader:
     def string(self, value: Any, where: str) -> str:
         if not isinstance(value, str):
             raise self.error(where, f"must be text, not {describe(value)}")
+        if any("\ud800" <= c <= "\udfff" for c in value):  # e.g. a "\udcff" escape in YAML
+            raise self.error(where, "is not valid Unicode text (it holds a lone surrogate)")
         return value
 
     def number(

@@ -97,6 +97,13 @@ def test_an_utterance_file_that_is_not_utf8(tmp_path):
     assert f"--utterances {words}: is not UTF-8 text (byte 0xff at offset 21)" in line
 
 
+def test_a_scenario_utterance_that_is_not_unicode(tmp_path):
+    text = Path(short_scenario(tmp_path)).read_text()
+    text = text.replace("utterance: ", 'utterance: "Mind \\udcff" #', 1)
+    line = one_line_error(qlap("run", scenario_text(tmp_path, text), "-m", "phri"))
+    assert "utterance: is not valid Unicode text" in line
+
+
 @pytest.mark.parametrize("command", ["run", "parse"])
 def test_an_utterance_argument_that_is_not_utf8(command):
     # What Python makes of the bytes b"Mind \xff" on the command line.

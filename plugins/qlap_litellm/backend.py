@@ -401,7 +401,8 @@ def _root(err: BaseException) -> BaseException:
 
 
 def _failure(err: Exception) -> str:
-    """What kind of failure ``err`` is: key, model, timeout, connection, rate, server, other."""
+    """What kind of failure ``err`` is: oversized, encoding, key, model, timeout, connection,
+    rate, server, other."""
     kinds = {type(e).__name__ for e in _chain(err)}
     code = getattr(err, "status_code", None)
     if "ReplyTooLarge" in kinds:

@@ -134,8 +134,11 @@ class _BoundedBody(httpx.SyncByteStream):
                     raise ReplyTooLarge(f"more than {MAX_REPLY_BYTES} bytes decompressed")
                 yield piece
                 data = self._decoder.unconsumed_tail
-        if out > MAX_REPLY_BYTES:
-            raise ReplyTooLarge(f"more than {MAX_REPLY_BYTES} bytes")
+        if self._decoder is not None:
+            rest = self._decoder.flush()
+            if out + len(rest) > MAX_REPLY_BYTES:
+                raise ReplyTooLarge(f"more than {MAX_REPLY_BYTES} bytes decompressed")
+            yield rest
 
     def close(self) -> None:
         self._raw.close()

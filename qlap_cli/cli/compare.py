@@ -127,16 +127,17 @@ def compare_command(
         )
 
     try:
-        with FolderLock(out_dir, wait=wait, on_wait=waiting), SweepProgress(len(jobs)) as bar:
-            outcome = execute.sweep(
-                jobs,
-                sweep_settings,
-                out_dir,
-                make_executor=lambda n: pool.process_pool(min(slots, n), fork=network),
-                on_start=bar.skip,
-                on_done=bar.advance,
-                warn=print_warning,
-            )
+        with FolderLock(out_dir, wait=wait, on_wait=waiting):
+            with SweepProgress(len(jobs)) as bar:
+                outcome = execute.sweep(
+                    jobs,
+                    sweep_settings,
+                    out_dir,
+                    make_executor=lambda n: pool.process_pool(min(slots, n), fork=network),
+                    on_start=bar.skip,
+                    on_done=bar.advance,
+                    warn=print_warning,
+                )
             console.print(
                 f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
                 f"{outcome.skipped} already done → {out_dir / RESULTS}"

@@ -4,6 +4,8 @@ The runner joins the generic episode loop, the interpreter and an updater. A lan
 that fails, or a reply that fails validation, never stops an episode: that correction falls
 back to the physical-only step at the rule's own learning rate,
 ``learning.rate(method)·ΔΦ`` (``learning.lr.<method>``, else α), and the reason is recorded.
+A non-finite ΔΦ, Δθ or θ does stop it, with a :class:`~qlap_cli.errors.ContractError` naming
+the plugin at fault (:mod:`qlap_cli.boundary`).
 
 Every result says what produced it (:attr:`RunResult.status`): ``ok`` when every update used
 the rule as specified, ``degraded`` when one or more fell back, ``failed`` when its numbers
@@ -20,10 +22,11 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli import metrics
+from qlap_cli import boundary, metrics
 from qlap_cli.backends import LanguageBackend
-from qlap_cli.episode import Correction, Episode, Person, SimulatedExpert, run_episode
+from qlap_cli.episode import Correction, Episode, Moment, Person, SimulatedExpert, run_episode
 from qlap_cli.errors import BackendError, InterpretationError
+from qlap_cli.interpretation import Interpretation
 from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import Scenario
 from qlap_cli.serialize import jsonable
@@ -121,6 +124,88 @@ class RunResult:
         return rows
 
 
+@dataclass(frozen=True)
+class Update:
+    """One update as it happened: the weights before and after, what the words were read as
+    (``interpretation``, JSON-ready, ``None`` for rules without language) and, when the rule
+    could not use them, the ``fallback`` to the physical-only step and its reason."""
+
+    correction: Correction
+    before: np.ndarray
+    after: np.ndarray
+    interpretation: dict[str, Any] | None
+    fallback: dict[str, Any] | None
+
+
+#: Reads a correction's words for a rule: ``interpret(correction, theta, updater)``.
+Interpret = Callable[[Correction, np.ndarray, Updater], Interpretation]
+
+
+def interpreter_reader(interpreter: Interpreter) -> Interpret:
+    """The usual way to read words: ask ``interpreter`` with the rule's context and stages."""
+
+    def interpret(correction: Correction, theta: np.ndarray, updater: Updater) -> Interpretation:
+        dphi = correction.dphi if updater.context else None
+        return interpreter.interpret(correction.words, dphi, theta, stages=updater.language)
+
+    return interpret
+
+
+def apply_rule(
+    scn: Scenario,
+    updater: Updater,
+    correction: Correction,
+    theta: np.ndarray,
+    interpret: Interpret | None,
+) -> Update:
+    """``theta`` after ``updater`` learns from ``correction``.
+
+    A rule that uses language but gets no words, a backend that fails and a reply that fails
+    validation fall back to the physical-only step at the rule's own rate,
+    ``learning.rate(method)·ΔΦ``, with the reason recorded; a rule's broken Δθ or weights are
+    a :class:`~qlap_cli.errors.ContractError` (see :mod:`qlap_cli.boundary`).
+    """
+    dphi = correction.dphi
+    interp = None
+    reason = None
+    failed_trace: dict[str, Any] = {}
+    if updater.uses_language:
+        if interpret is None:
+            raise ValueError(f"updater '{updater.name}' needs a language backend")
+        if not (correction.words or "").strip():
+            reason = "no words came with this correction"
+        else:
+            try:
+                interp = interpret(correction, theta, updater)
+            except (InterpretationError, BackendError) as err:
+                reason = str(err)
+                failed_trace = getattr(err, "trace", {})
+    names = scn.feature_names
+    if reason is None:
+        inputs = UpdateInputs(
+            theta=theta,
+            dphi=dphi,
+            interpretation=interp,
+            params=scn.learning,
+            ground_truth=scn.ground_truth,
+        )
+        delta = boundary.rule_delta(updater, inputs, names, correction.index)
+    fallback = None
+    if reason is not None:
+        rate = scn.learning.rate(updater.name)
+        delta = rate * dphi
+        fallback = {"update": correction.index + 1, "reason": reason, "step": f"{rate:g}·ΔΦ"}
+        if failed_trace:
+            fallback["trace"] = jsonable(failed_trace)
+    record = None
+    if interp is not None:
+        record = {**interp.as_dict(names), "trace": jsonable(dict(interp.trace))}
+    with np.errstate(over="ignore"):  # an overflow is reported by the check, on one line
+        after = theta + delta
+    boundary.check_weights(updater, after, names, correction.index)
+    return Update(correction, theta.copy(), after, record, fallback)
+
+
 def run(
     scn: Scenario,
     domain: Any,
@@ -131,68 +216,40 @@ def run(
     seed: int | None = None,
     person: Person | None = None,
     progress: Callable[[int], None] | None = None,
+    observe: Callable[[Moment], None] | None = None,
+    on_update: Callable[[Update], None] | None = None,
 ) -> RunResult:
     """Run one episode of ``scn`` on ``domain`` learning with ``updater``.
 
     ``backend`` may be ``None`` only for rules that use no language. ``person`` corrects the
-    robot; by default the scenario's simulated expert, in its windows, saying ``utterance``.
+    robot and speaks for themselves; by default the scenario's simulated expert, in its
+    windows, saying ``utterance``. ``observe`` sees every step, ``on_update`` every update.
     """
     if updater.uses_language and backend is None:
         raise ValueError(f"updater '{updater.name}' needs a language backend")
     seed = scn.seed if seed is None else seed
-    words = (utterance or scn.utterance) if updater.uses_language else None
+    words = (utterance or scn.utterance) if updater.uses_language and person is None else None
     if person is None:
         person = SimulatedExpert(
             domain, scn.demonstrator, scn.episode.windows, scn.episode.steps, words
         )
-    interpreter = (
-        Interpreter(backend, scn.features, scn.environment) if updater.uses_language else None
+    interpret = (
+        interpreter_reader(Interpreter(backend, scn.features, scn.environment))
+        if updater.uses_language
+        else None
     )
     interpretations: list[dict[str, Any] | None] = []
     fallbacks: list[dict[str, Any]] = []
-    names = scn.feature_names
-    fallback_rate = scn.learning.rate(updater.name)
 
     def update(correction: Correction, theta: np.ndarray) -> np.ndarray:
-        index, dphi = correction.index, correction.dphi
-        interp = None
-        reason = None
-        failed_trace: dict[str, Any] = {}
-        if interpreter is not None:
-            try:
-                interp = interpreter.interpret(
-                    correction.words,
-                    dphi if updater.context else None,
-                    theta,
-                    stages=updater.language,
-                )
-            except (InterpretationError, BackendError) as err:
-                reason = str(err)
-                failed_trace = getattr(err, "trace", {})
-        if reason is None:
-            delta = updater.delta(
-                UpdateInputs(
-                    theta=theta,
-                    dphi=dphi,
-                    interpretation=interp,
-                    params=scn.learning,
-                    ground_truth=scn.ground_truth,
-                )
-            )
-            if not np.all(np.isfinite(delta)):
-                reason = f"the {updater.name} update was not finite"
-        if reason is not None:
-            delta = fallback_rate * dphi
-            fallback = {"update": index + 1, "reason": reason, "step": f"{fallback_rate:g}·ΔΦ"}
-            if failed_trace:
-                fallback["trace"] = jsonable(failed_trace)
-            fallbacks.append(fallback)
-        interpretations.append(
-            None
-            if interp is None
-            else {**interp.as_dict(names), "trace": jsonable(dict(interp.trace))}
-        )
-        return theta + delta
+        boundary.check_dphi(domain, correction.dphi, scn.feature_names, correction.index)
+        done = apply_rule(scn, updater, correction, theta, interpret)
+        interpretations.append(done.interpretation)
+        if done.fallback is not None:
+            fallbacks.append(done.fallback)
+        if on_update is not None:
+            on_update(done)
+        return done.after
 
     started = time.perf_counter()
     episode = run_episode(
@@ -203,6 +260,7 @@ def run(
         person=person,
         update=update,
         progress=progress,
+        observe=observe,
     )
     return RunResult(
         scenario=scn,

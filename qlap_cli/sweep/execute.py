@@ -32,11 +32,13 @@ def sweep(
     out_dir: Path,
     *,
     make_executor: Callable[[int], Executor],
+    force: bool = False,
     on_start: Callable[[int], None] | None = None,
     on_done: Callable[[Job, list[dict[str, Any]]], None] | None = None,
     warn: Callable[[str], None] | None = None,
 ) -> SweepOutcome:
-    """Run the jobs not already done in ``out_dir/results.csv``, writing after each one.
+    """Run the jobs not already done in ``out_dir/results.csv`` (all of them with ``force``),
+    writing after each one.
 
     ``make_executor(n)`` gives the executor for the ``n`` jobs to run (never called when none
     are left); if the sweep is interrupted, its running workers are stopped at once.
@@ -55,7 +57,7 @@ def sweep(
             for r in rows_of
         )
 
-    todo = [j for j in jobs if not done(j)]
+    todo = list(jobs) if force else [j for j in jobs if not done(j)]
     if on_start is not None:
         on_start(len(jobs) - len(todo))
     rows = dict(existing)

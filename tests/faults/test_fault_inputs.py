@@ -73,14 +73,26 @@ def test_an_all_zero_ground_truth_is_an_error(tmp_path):
 
 def test_weights_at_the_float_limit_never_give_ok_with_a_nan_nmse(tmp_path):
     raw = yaml.safe_load(Path(short_scenario(tmp_path)).read_text())
-    raw["weights"]["initial"] = dict.fromkeys(raw["weights"]["initial"], 1e308)
-    path, out = tmp_path / "huge.yaml", tmp_path / "out"
+    weights = raw["weights"]
+    weights["demonstrator"] = dict(weights["ground_truth"])
+    weights["ground_truth"] = {k: v * 1e306 for k, v in weights["ground_truth"].items()}
+    path = tmp_path / "huge-truth.yaml"
     path.write_text(yaml.safe_dump(raw))
-    result = qlap("run", path, "-m", "phri", "--json", "--out", out)
-    assert result.exit_code == 1
-    assert "the learned weights are not finite numbers" in result.stderr
-    for data in (json.loads(result.stdout), json.loads((out / "result.json").read_text())):
-        assert data["status"] == "failed" and data["nmse"] is None
+    # ‖θ*‖² overflows, its direction does not: a finite NMSE, as for θ* at its usual scale.
+    huge = qlap("run", path, "-m", "phri", "--json")
+    assert huge.exit_code == 0, huge.output
+    weights["ground_truth"] = weights["demonstrator"]
+    path.write_text(yaml.safe_dump(raw))
+    usual = json.loads(qlap("run", path, "-m", "phri", "--json").stdout)
+    assert json.loads(huge.stdout)["nmse"] == pytest.approx(usual["nmse"], rel=1e-12)
+
+    weights["initial"] = dict.fromkeys(weights["initial"], 1e308)
+    path.write_text(yaml.safe_dump(raw))
+    out = tmp_path / "sweep"
+    sweep = qlap("compare", path, "--methods", "phri", "--out", out)
+    assert sweep.exit_code == 1
+    assert {r["status"] for r in rows(out)} == {"failed"}
+    assert json.loads((out / "summary.json").read_text())["failed"] == 6
 
 
 def test_json_writing_never_crashes_on_a_value(tmp_path):

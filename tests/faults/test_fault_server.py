@@ -145,7 +145,7 @@ def test_a_hostile_reply_is_retried_once_then_a_one_line_error(server, tmp_path,
     server.always = None
     again = parse(server.url, "--cache", str(cache), "--json")
     assert again.exit_code == 0, again.output
-    assert len(list(cache.rglob("*.json"))) == 4
+    assert len(list(cache.rglob("*.json"))) == server.count() - 2  # each good reply, once
 
 
 def test_a_reply_that_needed_a_retry_replays_offline_with_the_same_numbers(server, tmp_path):

@@ -1,7 +1,7 @@
 """The README's performance table, measured: each row runs one of the bench scripts.
 
-The play-window rows come from ``bench_play.py`` (run it separately); every other row is
-printed here.
+The fault rows come from ``bench_faults.py`` and the play-window rows from ``bench_play.py``
+(run them separately); every other row is printed here.
 
     python benchmarks/performance_table.py [--before REV] [--robosuite-sweep] [--repeat 5]
 

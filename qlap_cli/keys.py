@@ -10,15 +10,20 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import tempfile
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from qlap_cli.errors import BackendError, QlapError
+from qlap_cli.terminal import inert
 
 KEYS_FILE = "keys.json"
+# Environment variables whose values are secrets a client library may read on its own.
+_SECRET_NAME = re.compile(r"KEY|TOKEN|SECRET|PASSWORD", re.IGNORECASE)
 
 
 class MissingKeyError(BackendError):
@@ -83,6 +88,28 @@ def set_key(name: str, value: str) -> Path:
     return path
 
 
+def known_secrets() -> list[str]:
+    """Every stored key and every secret-looking environment value (8 characters or more)."""
+    try:
+        stored = list(load_keys().values())
+    except QlapError:  # an unreadable keys.json holds nothing we could scrub
+        stored = []
+    env = [v for k, v in os.environ.items() if _SECRET_NAME.search(k) and len(v) >= 8]
+    return [s for s in stored + env if len(s) >= 8]
+
+
+def scrub(text: str, secrets: Iterable[str] | None = None) -> str:
+    """``text`` with each of ``secrets`` (default: :func:`known_secrets`) replaced by ``***``.
+
+    Every file qlap writes and every reply a backend returns passes through here, so a server
+    that echoes the key never gets it into a result, a trace or the shared reply cache.
+    """
+    for secret in sorted(known_secrets() if secrets is None else secrets, key=len, reverse=True):
+        if secret in text:
+            text = text.replace(secret, "***")
+    return text
+
+
 def resolve_key(provider: str, env_vars: list[str] | tuple[str, ...] = ()) -> str | None:
     """The stored key for ``provider``, else the first of ``env_vars`` that is set."""
     key = stored_key(provider)
@@ -117,7 +144,7 @@ def set_command(
     except QlapError as err:
         typer.echo(f"error: {err}", err=True)
         raise typer.Exit(1) from None
-    typer.echo(f"stored key '{name}' in {path}")
+    typer.echo(f"stored key '{inert(name)}' in {path}")
 
 
 @keys_app.command("list")
@@ -131,7 +158,7 @@ def list_command() -> None:
     if not names:
         typer.echo(f"no keys stored in {keys_path()}; add one with `qlap keys set openai`")
     for name in names:
-        typer.echo(name)
+        typer.echo(inert(name))
 
 
 @keys_app.command("path")

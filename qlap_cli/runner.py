@@ -1,13 +1,20 @@
 """One closed-loop episode of a scenario with one learning rule: the library behind ``qlap run``.
 
-The runner joins the generic episode loop, the interpreter and an updater. A language reply
-that fails validation never stops an episode: that correction falls back to the physical-only
-step α·ΔΦ and the reason is recorded. A non-finite ΔΦ, Δθ or θ does stop it, with a
-:class:`~qlap_cli.errors.ContractError` naming the plugin at fault (:mod:`qlap_cli.boundary`).
+The runner joins the generic episode loop, the interpreter and an updater. A language backend
+that fails, or a reply that fails validation, never stops an episode: that correction falls
+back to the physical-only step at the rule's own learning rate,
+``learning.rate(method)·ΔΦ`` (``learning.lr.<method>``, else α), and the reason is recorded.
+A non-finite ΔΦ, Δθ or θ does stop it, with a :class:`~qlap_cli.errors.ContractError` naming
+the plugin at fault (:mod:`qlap_cli.boundary`).
+
+Every result says what produced it (:attr:`RunResult.status`): ``ok`` when every update used
+the rule as specified, ``degraded`` when one or more fell back, ``failed`` when its numbers
+cannot be used at all (the learned weights or the NMSE are not finite).
 """
 
 from __future__ import annotations
 
+import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
@@ -24,6 +31,8 @@ from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import Scenario
 from qlap_cli.serialize import jsonable
 from qlap_cli.updaters import UpdateInputs, Updater
+
+OK, DEGRADED, FAILED = "ok", "degraded", "failed"
 
 
 @dataclass
@@ -46,6 +55,23 @@ class RunResult:
         return np.asarray(self.episode.final_weights, dtype=float)
 
     @property
+    def problem(self) -> str | None:
+        """Why this result's numbers cannot be used at all, or ``None``."""
+        if not np.all(np.isfinite(self.final_weights)):
+            return "the learned weights are not finite numbers"
+        if not math.isfinite(metrics.nmse(self.final_weights, self.scenario.ground_truth)):
+            return "the NMSE is not a finite number"
+        return None
+
+    @property
+    def status(self) -> str:
+        """``ok``, ``degraded`` (one or more updates fell back) or ``failed`` (see
+        :attr:`problem`)."""
+        if self.problem is not None:
+            return FAILED
+        return DEGRADED if self.fallbacks else OK
+
+    @property
     def nmse_per_update(self) -> list[float]:
         truth = self.scenario.ground_truth
         return [metrics.nmse(w, truth) for w in self.episode.weights_per_update]
@@ -55,6 +81,8 @@ class RunResult:
         names = scn.feature_names
         truth = scn.ground_truth
         out = {
+            "status": self.status,
+            "error": self.problem or "",
             "scenario": scn.name,
             "scenario_path": str(scn.path) if scn.path else None,
             "domain": scn.domain,
@@ -132,9 +160,10 @@ def apply_rule(
 ) -> Update:
     """``theta`` after ``updater`` learns from ``correction``.
 
-    A rule that uses language but gets no words, and a reply that fails validation, fall back
-    to the physical-only step α·ΔΦ with the reason recorded; a rule's broken Δθ or weights
-    are a :class:`~qlap_cli.errors.ContractError` (see :mod:`qlap_cli.boundary`).
+    A rule that uses language but gets no words, a backend that fails and a reply that fails
+    validation fall back to the physical-only step at the rule's own rate,
+    ``learning.rate(method)·ΔΦ``, with the reason recorded; a rule's broken Δθ or weights are
+    a :class:`~qlap_cli.errors.ContractError` (see :mod:`qlap_cli.boundary`).
     """
     dphi = correction.dphi
     interp = None
@@ -163,8 +192,9 @@ def apply_rule(
         delta = boundary.rule_delta(updater, inputs, names, correction.index)
     fallback = None
     if reason is not None:
-        delta = scn.learning.alpha * dphi
-        fallback = {"update": correction.index + 1, "reason": reason}
+        rate = scn.learning.rate(updater.name)
+        delta = rate * dphi
+        fallback = {"update": correction.index + 1, "reason": reason, "step": f"{rate:g}·ΔΦ"}
         if failed_trace:
             fallback["trace"] = jsonable(failed_trace)
     record = None

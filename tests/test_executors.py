@@ -60,7 +60,7 @@ def test_ray_gives_the_process_pools_rows_and_resumes(ray_cluster, tmp_path):
     assert local.exit_code == 0, local.output
     remote = runner.invoke(app, [*args, "--out", str(tmp_path / "ray"), "--executor", "ray"])
     assert remote.exit_code == 0, remote.output
-    assert "14 episodes run, 0 already done, 0 rows failed" in remote.output
+    assert "14 episodes run, 0 already done" in remote.output
     assert rows_of(tmp_path / "ray") == rows_of(tmp_path / "local")
     assert len(rows_of(tmp_path / "ray")) == 24
 

@@ -6,6 +6,7 @@ One module per command group; the commands are added to :data:`app` here, in the
 
 from __future__ import annotations
 
+import gc
 import os
 import sys
 
@@ -38,7 +39,12 @@ def main() -> None:
     # ran 4-15x slower waiting on it. Libraries loaded from here on (scipy's BLAS) and the
     # processes started for a sweep read this; an explicit setting wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    app(prog_name="qlap")
+    try:
+        app(prog_name="qlap")
+    finally:
+        # litellm's object graph takes seconds to garbage-collect at interpreter exit (even
+        # after Ctrl-C); frozen objects are skipped, and the process is ending anyway.
+        gc.freeze()
 
 
 # Third-party plugins may add commands; loading them here keeps `qlap --help` complete. A

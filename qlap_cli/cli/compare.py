@@ -17,10 +17,13 @@ from qlap_cli.cli.common import (
     backend_settings,
     echo_json,
     make_console,
+    print_error,
+    print_warning,
     user_errors,
 )
 from qlap_cli.errors import QlapError
 from qlap_cli.progress import SweepProgress
+from qlap_cli.terminal import inert
 
 
 @user_errors
@@ -75,7 +78,8 @@ def compare_command(
         typer.Option(
             "--workers",
             min=1,
-            help="Worker processes (default: cores); with Ray, tasks in flight (2 x its CPUs).",
+            help="Worker processes (default: cores; never more than jobs); with Ray, episodes "
+            "handed to it at a time (default: twice its CPUs).",
         ),
     ] = None,
     max_concurrency: Annotated[
@@ -104,12 +108,23 @@ def compare_command(
     out: Annotated[
         str, typer.Option("--out", help="Directory for results.csv, summary.json and figures.")
     ] = "qlap-results",
+    wait: Annotated[
+        bool,
+        typer.Option(
+            "--wait", help="If another qlap is writing to --out, wait for it instead of failing."
+        ),
+    ] = False,
     regret: Annotated[bool, typer.Option("--regret", help="Also compute regret.")] = False,
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
-    """Run every (scenario, method, utterance, seed) episode; resume where a run stopped."""
+    """Run every (scenario, method, utterance, seed) episode; resume where a run stopped.
+
+    Exits 1 when any row is degraded (a correction fell back to the physical-only step) or
+    failed; rerunning the same command retries exactly those rows.
+    """
     from qlap_cli import outputs
     from qlap_cli.sweep import execute, executors, plan, report
+    from qlap_cli.sweep.lock import FolderLock
     from qlap_cli.sweep.results import RESULTS
 
     if seeds is not None and seed_list is not None:
@@ -134,9 +149,18 @@ def compare_command(
         probe = assemble.backend(scns[0], backend, **settings)
         network = bool(getattr(probe, "network", False))
     out_dir = outputs.output_dir(out)
-    jobs = plan.plan(scns, upds, words, seed_values, backend=backend, model=model)
+    jobs = plan.plan(
+        scns,
+        upds,
+        words,
+        seed_values,
+        backend=backend,
+        model=model,
+        api_base=api_base,
+        regret=regret,
+    )
     sweep_settings = plan.SweepSettings(backend=backend, backend_settings=settings, regret=regret)
-    pool = executors.open_pool(
+    make_executor = executors.executor_factory(
         executor_name,
         jobs,
         workers=workers,
@@ -144,37 +168,44 @@ def compare_command(
         max_concurrency=max_concurrency,
         address=address,
     )
-    executor = pool.executor
+
+    def waiting(holder: str) -> None:
+        typer.echo(
+            f"waiting for qlap (pid {inert(holder, 20)}) to finish writing {out_dir}…", err=True
+        )
+
     try:
-        with SweepProgress(len(jobs)) as progress:
-            outcome = execute.sweep(
-                jobs,
-                sweep_settings,
-                out_dir,
-                executor=executor,
-                force=force,
-                in_flight=pool.in_flight,
-                on_start=progress.skip,
-                on_done=progress.advance,
+        with FolderLock(out_dir, wait=wait, on_wait=waiting):
+            with SweepProgress(len(jobs)) as bar:
+                outcome = execute.sweep(
+                    jobs,
+                    sweep_settings,
+                    out_dir,
+                    make_executor=make_executor,
+                    force=force,
+                    on_start=bar.skip,
+                    on_done=bar.advance,
+                    warn=print_warning,
+                )
+            console.print(
+                f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
+                f"{outcome.skipped} already done → {out_dir / RESULTS}"
             )
+            data = report.write_all(outcome.rows, out_dir, console)
     except KeyboardInterrupt:
-        executor.shutdown(wait=False, cancel_futures=True)
         typer.echo(
             f"interrupted: finished episodes are saved in {out_dir / RESULTS}; "
             "rerun the same command to resume",
             err=True,
         )
         raise typer.Exit(130) from None
-    executor.shutdown()
-    console.print(
-        f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
-        f"{outcome.skipped} already done, {outcome.failed} rows failed"
-        f" → {out_dir / RESULTS}"
-    )
-    data = report.write_all(outcome.rows, out_dir, console)
     if as_json:
         echo_json(data)
-    if data["failed"]:
+    if data["degraded"] or data["failed"]:
+        print_error(
+            f"{data['degraded']} degraded and {data['failed']} failed of {data['episodes']} "
+            f"rows in {out_dir / RESULTS}; rerun the same command to retry them"
+        )
         raise typer.Exit(1)
 
 
@@ -186,13 +217,30 @@ def report_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Re-print a sweep's tables and redraw its figures from results.csv (finished or not);
-    for folders of `qlap run --out` or `qlap play --out` results, their tables over them."""
+    for folders of `qlap run --out` or `qlap play --out` results, their tables over them.
+
+    While a compare is still writing the folder, the tables are printed and no file is
+    rewritten.
+    """
     from pathlib import Path
 
     from qlap_cli.sweep import report
+    from qlap_cli.sweep.lock import FolderLock
 
     out_dir = Path(directory)
-    data = report.write_all(report.rows_from(out_dir), out_dir, make_console(stderr=as_json))
+    rows = report.rows_from(out_dir, warn=print_warning)
+    console = make_console(stderr=as_json)
+    lock = FolderLock(out_dir)
+    try:
+        lock.acquire()
+    except QlapError as err:  # a compare still writing there, or a folder we cannot write
+        data = report.write_all(rows, out_dir, console, files=False)
+        print_warning(f"{err}; the tables are printed, summary.json and figures not redrawn")
+    else:
+        try:
+            data = report.write_all(rows, out_dir, console)
+        finally:
+            lock.release()
     if as_json:
         echo_json(data)
 

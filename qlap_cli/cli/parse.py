@@ -9,6 +9,7 @@ import typer
 
 from qlap_cli import assemble, plugins
 from qlap_cli.cli.common import (
+    ERROR_CHARS,
     ApiBaseOpt,
     BackendOpt,
     CacheOpt,
@@ -19,9 +20,11 @@ from qlap_cli.cli.common import (
     echo_json,
     make_console,
     parse_assignments,
+    text_argument,
     user_errors,
 )
 from qlap_cli.errors import QlapError
+from qlap_cli.terminal import inert
 
 
 @user_errors
@@ -83,6 +86,8 @@ def parse_command(
     from qlap_cli.explain import default_methods, explain
     from qlap_cli.interpreter import Interpreter
 
+    if text is not None:
+        text = text_argument(text, "TEXT")
     spec = scenario or assemble.default_scenario()
     scn = assemble.scenario(spec)
     names = scn.feature_names
@@ -103,7 +108,8 @@ def parse_command(
     )
     if audio_path is not None:
         text = _transcribe(lm, audio_path)
-        typer.echo(f"transcript: {text}", err=as_json)  # stdout stays pure JSON with --json
+        # stdout stays pure JSON with --json
+        typer.echo(f"transcript: {inert(text, ERROR_CHARS)}", err=as_json)
     interpreter = Interpreter(lm, scn.features, scn.environment)
     report = explain(scn, interpreter, {r.name: r for r in rules}, text, dphi_vec, theta)
     report["context"] = {
@@ -175,16 +181,13 @@ def _transcribe(lm: Any, path) -> str:
 
 
 def _print_parse(report: dict[str, Any]) -> None:
-    from rich.markup import escape
     from rich.table import Table
 
     backend = report["backend"]["backend"]
     names = report["features"]
     console = make_console()
-    console.print(escape(_context_line(report)), soft_wrap=True)
-    table = Table(
-        title=escape(f"“{report['utterance']}” — {report['scenario']}, backend {backend}")
-    )
+    console.print(_context_line(report), soft_wrap=True)
+    table = Table(title=f"“{report['utterance']}” — {report['scenario']}, backend {backend}")
     table.add_column("feature", no_wrap=True)
     keys = {
         "ΔΦ": "dphi",

@@ -12,30 +12,22 @@ plugin a scenario uses) installed, not the driver's files.
 from __future__ import annotations
 
 import hashlib
-import multiprocessing
 import tempfile
 from collections.abc import Callable, Sequence
-from concurrent.futures import Executor, Future, ProcessPoolExecutor
-from dataclasses import dataclass, replace
+from concurrent.futures import Executor, Future
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
 from qlap_cli.errors import QlapError
+from qlap_cli.sweep import pool
 from qlap_cli.sweep.execute import default_workers
 from qlap_cli.sweep.plan import Job, SweepSettings
 
 EXECUTORS = ("process", "ray")
 
 
-@dataclass
-class Pool:
-    """An executor and how many episodes to keep submitted to it (``None``: all at once)."""
-
-    executor: Executor
-    in_flight: int | None
-
-
-def open_pool(
+def executor_factory(
     kind: str,
     jobs: Sequence[Job],
     *,
@@ -43,32 +35,40 @@ def open_pool(
     network: bool,
     max_concurrency: int,
     address: str | None,
-) -> Pool:
-    """The executor ``--executor kind`` names, or a one-line error.
+) -> Callable[[int], Executor]:
+    """What ``--executor kind`` names, as ``execute.sweep``'s ``make_executor``; a one-line
+    error now for a bad choice or a missing Ray.
 
     Episodes waiting on a network backend run ``max_concurrency`` at a time, so their waits
-    overlap; otherwise one per core (``workers``) on this machine, or as many as the Ray
-    cluster has CPUs (``workers`` caps the tasks in flight there).
+    overlap; others one per core (``workers``, never more than there are jobs) on this
+    machine, or one per CPU of the Ray cluster.
     """
     if kind not in EXECUTORS:
         raise QlapError(f"--executor {kind}: unknown; choose from {', '.join(EXECUTORS)}")
     if address is not None and kind != "ray":
         raise QlapError("--address names a Ray cluster; add --executor ray")
     if kind == "ray":
-        ray = RayExecutor(jobs, address=address, network=network)
-        limit = max_concurrency if network else workers or 2 * ray.cpus
-        return Pool(ray, limit)
-    if network:
-        # One process per episode in flight, so their simulation spreads over the cores too;
-        # forked children inherit the client library the caller already imported.
-        return Pool(ProcessPoolExecutor(max_concurrency, mp_context=_fork_context()), None)
-    return Pool(ProcessPoolExecutor(workers or default_workers()), None)
+        _import_ray()
+        return lambda n: RayExecutor(
+            jobs,
+            address=address,
+            network=network,
+            in_flight=max_concurrency if network else workers,
+        )
+    # One process per episode in flight, so their simulation spreads over the cores too;
+    # forked children inherit the client library the network probe imported.
+    slots = max_concurrency if network else workers or default_workers()
+    return lambda n: pool.process_pool(min(slots, n), fork=network)
 
 
-def _fork_context():
-    """Fork where the platform has it (no re-import per worker), else the default."""
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods else None)
+def _import_ray() -> Any:
+    try:
+        import ray
+    except ImportError:
+        raise QlapError(
+            "--executor ray needs Ray; install it with pip install 'qlap[cluster]'"
+        ) from None
+    return ray
 
 
 class RayExecutor(Executor):
@@ -77,16 +77,19 @@ class RayExecutor(Executor):
     ``address`` is what ``ray.init`` takes (``auto``, ``ray://host:10001``, ``host:6379``);
     without one a local Ray instance is started for the sweep and stopped after it. A task
     Ray gives up on (its worker or node lost, after Ray's own retries) comes back as the
-    episode's failed rows, which a rerun runs again.
+    episode's failed rows, which a rerun runs again. ``in_flight`` (default: twice the
+    cluster's CPUs) is how many episodes are handed to Ray at a time.
     """
 
-    def __init__(self, jobs: Sequence[Job], *, address: str | None, network: bool) -> None:
-        try:
-            import ray
-        except ImportError:
-            raise QlapError(
-                "--executor ray needs Ray; install it with pip install 'qlap[cluster]'"
-            ) from None
+    def __init__(
+        self,
+        jobs: Sequence[Job],
+        *,
+        address: str | None,
+        network: bool,
+        in_flight: int | None = None,
+    ) -> None:
+        ray = _import_ray()
         self._ray = ray
         self._owned = not ray.is_initialized()  # connected here, so disconnected here
         if self._owned:
@@ -104,7 +107,9 @@ class RayExecutor(Executor):
                     f"{where}: cannot connect to Ray ({first}); start a cluster with "
                     "'ray start --head' or leave out --address for a local one"
                 ) from None
-        self.cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        cpus = max(1, int(ray.cluster_resources().get("CPU", 1)))
+        # How many episodes execute.sweep keeps handed to Ray: enough to keep every CPU busy.
+        self.max_in_flight = in_flight or 2 * cpus
         paths = {j.scenario_path for j in jobs}
         self._sources = ray.put({p: Path(p).read_bytes() for p in paths})
         # An episode waiting on a model needs no core of its own.

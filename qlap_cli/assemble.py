@@ -9,7 +9,7 @@ from typing import Any
 from qlap_cli import plugins
 from qlap_cli.backends import LanguageBackend
 from qlap_cli.errors import PluginError, QlapError
-from qlap_cli.scenario import Scenario, load_scenario
+from qlap_cli.scenario import Overrides, Scenario, load_scenario
 from qlap_cli.updaters import Updater
 
 
@@ -31,8 +31,9 @@ def builtin_scenarios() -> list[str]:
     return sorted(p.relative_to(root).with_suffix("").as_posix() for p in root.rglob("*.yaml"))
 
 
-def scenario(spec: str | Path) -> Scenario:
-    """Load a scenario and check its domain is installed and has every listed feature."""
+def scenario(spec: str | Path, overrides: Overrides = ()) -> Scenario:
+    """Load a scenario (``overrides`` applied to its YAML first, see ``--set``) and check its
+    domain is installed and has every listed feature."""
     registry = plugins.domains()
 
     def features_of(name: str) -> tuple[str, ...] | None:
@@ -41,7 +42,9 @@ def scenario(spec: str | Path) -> Scenario:
             raise ValueError(f"unknown domain '{name}'; choose from {choices}")
         return registry.get(name).meta.get("features")
 
-    return load_scenario(resolve_scenario_path(spec), domain_features=features_of)
+    return load_scenario(
+        resolve_scenario_path(spec), domain_features=features_of, overrides=overrides
+    )
 
 
 def domain(scn: Scenario) -> Any:

@@ -70,6 +70,16 @@ class SimulatedExpert:
         return self.utterance
 
 
+class Bystander:
+    """Someone who never corrects or speaks: the robot runs on its weights alone (a replay)."""
+
+    def act(self, step: int, world: Any) -> np.ndarray | None:
+        return None
+
+    def says(self, index: int, dphi: np.ndarray) -> str | None:
+        return None
+
+
 @dataclass
 class Episode:
     """Everything one episode produced; per-step arrays are indexed by ``step - 1``."""

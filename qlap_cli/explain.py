@@ -13,7 +13,16 @@ from qlap_cli.serialize import jsonable
 from qlap_cli.updaters import FULL, UpdateInputs, Updater
 
 #: Rules whose Δθ ``qlap parse`` shows, in this order (oracle needs no words, so it is left out).
-PARSE_METHODS = ("phri", "masked", "language-only", "quicklap", "quicklap-reference", "no-context")
+PARSE_METHODS = (
+    "phri",
+    "masked",
+    "language-only",
+    "quicklap",
+    "no-context",
+    "quicklap-reference",
+    "language-only-reference",
+    "no-context-reference",
+)
 
 
 def explain(
@@ -24,24 +33,37 @@ def explain(
     dphi: np.ndarray,
     weights: np.ndarray,
 ) -> dict[str, Any]:
-    """Interpret ``utterance`` with and (for rules that withhold it) without ΔΦ, then apply each
-    rule in ``updaters``. The result is plain JSON-ready data."""
+    """Interpret ``utterance`` as each rule's interpreter sees it (rules that withhold ΔΦ or the
+    weights get their own reading), then apply each rule in ``updaters``. The result is plain
+    JSON-ready data; ``withheld`` has one entry per reading that withheld something."""
     from qlap_updaters import rules
 
-    with_context = interpreter.interpret(utterance, dphi, weights, stages=FULL)
-    without_context: Interpretation | None = None
+    readings: dict[tuple[bool, bool], Interpretation] = {}
+
+    def reading(context: bool, show_weights: bool) -> Interpretation:
+        key = (context, show_weights)
+        if key not in readings:
+            readings[key] = interpreter.interpret(
+                utterance,
+                dphi if context else None,
+                weights if show_weights else None,
+                stages=FULL,
+            )
+        return readings[key]
+
+    with_context = reading(True, True)
     names = scn.feature_names
     delta: dict[str, dict[str, float]] = {}
+    shown_to: dict[tuple[bool, bool], list[str]] = {}
     for name, upd in updaters.items():
-        interp = with_context
-        if upd.uses_language and not upd.context:
-            if without_context is None:
-                without_context = interpreter.interpret(utterance, None, weights, stages=FULL)
-            interp = without_context
+        interp = None
+        if upd.uses_language:
+            interp = reading(upd.context, upd.show_weights)
+            shown_to.setdefault((upd.context, upd.show_weights), []).append(name)
         inputs = UpdateInputs(
             theta=weights,
             dphi=dphi,
-            interpretation=interp if upd.uses_language else None,
+            interpretation=interp,
             params=scn.learning,
             ground_truth=scn.ground_truth,
         )
@@ -72,6 +94,15 @@ def explain(
         "backend": dict(interpreter.backend.describe()),
         "trace": jsonable(with_context.trace),
     }
-    if without_context is not None:
-        out["no_context"] = without_context.as_dict(names)
+    out["silent"] = bool(with_context.trace.get("silent"))
+    out["withheld"] = [
+        {
+            "methods": methods,
+            "dphi_shown": context,
+            "weights_shown": show_weights,
+            **readings[(context, show_weights)].as_dict(names),
+        }
+        for (context, show_weights), methods in shown_to.items()
+        if not (context and show_weights)
+    ]
     return out

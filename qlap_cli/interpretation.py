@@ -26,7 +26,8 @@ MU_LIMIT = 100.0
 class InterpretationRequest:
     """One correction to interpret.
 
-    ``dphi`` is ``None`` when the method withholds the physical context (No-Context baseline).
+    ``dphi`` is ``None`` when the method withholds the physical context, ``weights`` when it
+    withholds the current weights (the paper's No-Context baseline withholds both).
     ``gate`` is filled in for the preference stage with the attention stage's answer (paper
     Algorithm 1 passes r̂ to LM_pref).
     """
@@ -34,7 +35,7 @@ class InterpretationRequest:
     utterance: str
     features: tuple[FeatureSpec, ...]
     dphi: np.ndarray | None
-    weights: np.ndarray
+    weights: np.ndarray | None
     environment: str = ""
     gate: np.ndarray | None = None
 

@@ -32,24 +32,32 @@ class Interpreter:
 
     def interpret(
         self,
-        utterance: str,
+        utterance: str | None,
         dphi: np.ndarray | None,
-        weights: np.ndarray,
+        weights: np.ndarray | None,
         *,
         stages: str = FULL,
     ) -> Interpretation:
-        """Gate, confidence and shift for ``utterance``; ``dphi=None`` withholds the context.
+        """Gate, confidence and shift for ``utterance``; ``dphi=None`` withholds the physical
+        context and ``weights=None`` the current weights.
 
         With ``stages="attention"`` only LM_att is asked; confidence and shift are then zero.
+        Silence (``None`` or blank words) attends nothing and asks no model: gate, confidence
+        and shift are all zero, so the language rules leave every weight (almost) where it is.
         Raises :class:`~qlap_cli.errors.InterpretationError` on a reply that fails validation.
         """
         if stages not in (ATTENTION, FULL):
             raise ValueError(f"stages must be {ATTENTION!r} or {FULL!r}")
+        if utterance is None or not utterance.strip():
+            zeros = np.zeros(len(self.names))
+            return Interpretation(
+                gate=zeros, confidence=zeros.copy(), mu=zeros.copy(), trace={"silent": True}
+            )
         request = InterpretationRequest(
             utterance=utterance,
             features=self.features,
             dphi=None if dphi is None else np.asarray(dphi, dtype=float),
-            weights=np.asarray(weights, dtype=float),
+            weights=None if weights is None else np.asarray(weights, dtype=float),
             environment=self.environment,
         )
         attention = self.backend.attend(request)

@@ -1,4 +1,4 @@
-"""How close learned weights are to the truth, and what the learner's driving cost."""
+"""How close learned weights are to the truth, and how well they make the robot behave."""
 
 from __future__ import annotations
 
@@ -22,7 +22,22 @@ def nmse_mean(weights: np.ndarray, truth: np.ndarray) -> float:
     return nmse(weights, truth) / len(np.asarray(truth))
 
 
+def weight_errors(weights: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """θ̂_i/‖θ̂‖ − θ*_i/‖θ*‖ per feature: signed, and their squares sum to :func:`nmse`."""
+    return normalised(weights) - normalised(truth)
+
+
+def sign_flips(weights: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """Indices of the features whose learned weight points opposite to the truth
+    (θ̂_i·θ*_i < 0; a zero on either side is no flip)."""
+    return np.flatnonzero(np.asarray(weights, dtype=float) * np.asarray(truth, dtype=float) < 0)
+
+
+def episode_return(truth: np.ndarray, features: np.ndarray) -> float:
+    """θ*·ΣΦ: the true reward of an episode, its per-step features summed over every step."""
+    return float(np.asarray(truth, dtype=float) @ np.sum(features, axis=0))
+
+
 def regret(truth: np.ndarray, oracle_features: np.ndarray, learner_features: np.ndarray) -> float:
     """θ*·ΣΦ(oracle) − θ*·ΣΦ(learner), the per-step features summed over the whole episode."""
-    truth = np.asarray(truth, dtype=float)
-    return float(truth @ np.sum(oracle_features, axis=0) - truth @ np.sum(learner_features, axis=0))
+    return episode_return(truth, oracle_features) - episode_return(truth, learner_features)

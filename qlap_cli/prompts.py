@@ -74,9 +74,14 @@ def render(name: str, request: InterpretationRequest) -> list[dict[str, str]]:
         "features": feature_block(template, request, where),
     }
     if "weight_line" in template:
+        shown = (
+            ["not available"] * len(request.features)
+            if request.weights is None
+            else [f"{w:.3f}" for w in request.weights]
+        )
         values["weights"] = "\n".join(
-            _fill(template["weight_line"], {"name": s.name, "weight": f"{w:.3f}"}, where)
-            for s, w in zip(request.features, request.weights, strict=True)
+            _fill(template["weight_line"], {"name": s.name, "weight": w}, where)
+            for s, w in zip(request.features, shown, strict=True)
         )
     if request.gate is not None:
         attended = [s.name for s, g in zip(request.features, request.gate, strict=True) if g >= 0.5]

@@ -16,7 +16,14 @@ import numpy as np
 
 from qlap_cli import metrics
 from qlap_cli.backends import LanguageBackend
-from qlap_cli.episode import Correction, Episode, Person, SimulatedExpert, run_episode
+from qlap_cli.episode import (
+    Bystander,
+    Correction,
+    Episode,
+    Person,
+    SimulatedExpert,
+    run_episode,
+)
 from qlap_cli.errors import BackendError, InterpretationError
 from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import Scenario
@@ -38,6 +45,7 @@ class RunResult:
     fallbacks: list[dict[str, Any]]
     wall_s: float
     regret: float | None = None
+    replay: dict[str, Any] | None = None
 
     @property
     def final_weights(self) -> np.ndarray:
@@ -72,12 +80,16 @@ class RunResult:
             "nmse": metrics.nmse(self.final_weights, truth),
             "nmse_mean": metrics.nmse_mean(self.final_weights, truth),
             "nmse_per_update": self.nmse_per_update,
+            "weight_errors": scn.weights_dict(metrics.weight_errors(self.final_weights, truth)),
+            "sign_flips": [names[i] for i in metrics.sign_flips(self.final_weights, truth)],
             "interpretations": jsonable(self.interpretations),
             "fallbacks": self.fallbacks,
             "wall_s": round(self.wall_s, 4),
         }
         if self.regret is not None:
             out["regret"] = self.regret
+        if self.replay is not None:
+            out["replay"] = self.replay
         return out
 
     def trace_rows(self) -> list[dict[str, Any]]:
@@ -113,7 +125,8 @@ def run(
     if updater.uses_language and backend is None:
         raise ValueError(f"updater '{updater.name}' needs a language backend")
     seed = scn.seed if seed is None else seed
-    words = (utterance or scn.utterance) if updater.uses_language else None
+    # An explicit "" is silence, never the scenario's default words.
+    words = (scn.utterance if utterance is None else utterance) if updater.uses_language else None
     if person is None:
         person = SimulatedExpert(
             domain, scn.demonstrator, scn.episode.windows, scn.episode.steps, words
@@ -135,7 +148,7 @@ def run(
                 interp = interpreter.interpret(
                     correction.words,
                     dphi if updater.context else None,
-                    theta,
+                    theta if updater.show_weights else None,
                     stages=updater.language,
                 )
             except (InterpretationError, BackendError) as err:
@@ -194,4 +207,84 @@ def with_regret(result: RunResult, oracle: RunResult) -> RunResult:
     result.regret = metrics.regret(
         result.scenario.ground_truth, oracle.episode.features, result.episode.features
     )
+    return result
+
+
+#: Held-out replay seeds come from a generator of their own, apart from the authors' sweep seeds.
+HELD_OUT_SEED_BASE = 2718
+
+
+def held_out_seeds(n: int, seed: int) -> list[int]:
+    """``n`` seeds the learner never saw: the same fixed sequence for every episode (so θ*'s
+    replays can be shared), skipping the episode's own ``seed``."""
+    pool = np.random.RandomState(HELD_OUT_SEED_BASE).randint(0, 10**9, n + 1)
+    return [int(s) for s in pool if s != seed][:n]
+
+
+def replay_return(
+    scn: Scenario,
+    domain: Any,
+    weights: np.ndarray,
+    seed: int,
+    progress: Callable[[int], None] | None = None,
+) -> float:
+    """θ*·ΣΦ of a fresh episode on ``seed`` in which nobody corrects the robot and it plans
+    with the fixed ``weights`` throughout."""
+
+    def no_update(correction: Correction, theta: np.ndarray) -> np.ndarray:
+        raise AssertionError("a bystander never corrects")
+
+    episode = run_episode(
+        domain,
+        seed=seed,
+        initial_weights=weights,
+        steps=scn.episode.steps,
+        person=Bystander(),
+        update=no_update,
+        progress=progress,
+    )
+    return metrics.episode_return(scn.ground_truth, episode.features)
+
+
+def with_replay(
+    result: RunResult,
+    domain: Any,
+    *,
+    held_out: int = 0,
+    oracle_return: Callable[[int], float] | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> RunResult:
+    """``result`` with its behaviour metric: the final weights replayed without corrections on
+    the episode's seed (and on ``held_out`` other seeds), scored with θ*, against θ* replayed
+    the same way. ``oracle_return(seed)`` gives θ*'s replay return (computed here unless given,
+    e.g. from a cache); weights equal to θ* reuse it, so the oracle's regret is exactly 0."""
+    scn = result.scenario
+    truth = scn.ground_truth
+    final = result.final_weights
+    if oracle_return is None:
+
+        def oracle_return(seed: int) -> float:
+            return replay_return(scn, domain, truth, seed, progress)
+
+    def replay(seed: int) -> dict[str, float]:
+        best = oracle_return(seed)
+        got = (
+            best
+            if np.array_equal(final, truth)
+            else replay_return(scn, domain, final, seed, progress)
+        )
+        return {"return": got, "oracle_return": best, "regret": best - got}
+
+    result.replay = {"seed": result.seed, **replay(result.seed)}
+    if held_out:
+        seeds = held_out_seeds(held_out, result.seed)
+        each = [replay(s) for s in seeds]
+        result.replay["held_out"] = {
+            "seeds": seeds,
+            **{
+                k: float(np.mean([e[k] for e in each]))
+                for k in ("return", "oracle_return", "regret")
+            },
+            "per_seed": [{"seed": s, **e} for s, e in zip(seeds, each, strict=True)],
+        }
     return result

@@ -8,6 +8,7 @@ scenario never imports a simulator.
 
 from __future__ import annotations
 
+import copy
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -61,7 +62,8 @@ class FeatureSpec:
 class LearningParams:
     """Parameters of the update rules (paper Appendix A defaults).
 
-    ``lr`` holds per-method learning rates (``phri``, ``masked``); ``reference_eps`` is the
+    ``lr`` holds per-method learning rates (``phri``, ``masked``) that replace α for that rule
+    only; a rule without one uses α, as the paper's equations do. ``reference_eps`` is the
     single epsilon the authors' code uses inside its confidence term.
     """
 
@@ -72,7 +74,7 @@ class LearningParams:
     p: float = 2.0
     cap: float = 5.0
     reference_eps: float = 1e-4
-    lr: Mapping[str, float] = field(default_factory=lambda: {"phri": 1.0, "masked": 1.0})
+    lr: Mapping[str, float] = field(default_factory=dict)
 
     def rate(self, method: str) -> float:
         """The learning rate of ``method``, falling back to ``alpha``."""
@@ -131,10 +133,18 @@ class Scenario:
 
 
 FeatureLookup = Callable[[str], Sequence[str] | None]
+#: Dotted scenario keys and the values they take instead of the file's (``--set``).
+Overrides = Sequence[tuple[str, Any]]
 
 
-def load_scenario(path: str | Path, *, domain_features: FeatureLookup | None = None) -> Scenario:
-    """Read and validate a scenario file.
+def load_scenario(
+    path: str | Path,
+    *,
+    domain_features: FeatureLookup | None = None,
+    overrides: Overrides = (),
+) -> Scenario:
+    """Read and validate a scenario file, with ``overrides`` applied to the parsed YAML first
+    (so an overridden value is checked exactly like one written in the file).
 
     ``domain_features(domain)`` gives the feature names a domain computes (or ``None`` if it does
     not say); a listed feature the domain does not have is then an error at load time. It may
@@ -153,7 +163,31 @@ def load_scenario(path: str | Path, *, domain_features: FeatureLookup | None = N
         ) from None
     except (OSError, UnicodeDecodeError) as err:
         raise ScenarioError(path, None, f"cannot read the file ({err})") from None
+    if overrides:
+        raw = apply_overrides(raw, overrides, path=path)
     return parse_scenario(raw, path=path, domain_features=domain_features)
+
+
+def apply_overrides(raw: Any, overrides: Overrides, *, path: Path | None = None) -> Any:
+    """A copy of the parsed YAML ``raw`` with each dotted key (``learning.lr.phri``) set to its
+    value; missing mappings on the way are created, and validation is left to the loader."""
+    if not isinstance(raw, Mapping):
+        return raw
+    out = copy.deepcopy(raw)
+    for key, value in overrides:
+        parts = key.split(".")
+        if not all(p.strip() for p in parts):
+            raise ScenarioError(path, key, "is not a dotted scenario key like learning.lr.phri")
+        node = out
+        for depth, part in enumerate(parts[:-1]):
+            if node.get(part) is None:
+                node[part] = {}
+            node = node[part]
+            if not isinstance(node, dict):
+                where = ".".join(parts[: depth + 1])
+                raise ScenarioError(path, where, f"is not a mapping, so it has no key {key!r}")
+        node[parts[-1]] = copy.deepcopy(value)
+    return out
 
 
 def parse_scenario(

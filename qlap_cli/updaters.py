@@ -33,13 +33,15 @@ class Updater:
 
     ``language`` says which interpretation stages it needs (``none``, ``attention`` for the gate
     only, ``full`` for gate, confidence and shift); ``context`` is False when the interpreter
-    must not see ΔΦ (the paper's No-Context baseline). ``delta`` returns Δθ.
+    must not see ΔΦ and ``show_weights`` False when it must not see the current weights (the
+    paper's No-Context baseline withholds both). ``delta`` returns Δθ.
     """
 
     name: str
     delta: Callable[[UpdateInputs], np.ndarray]
     language: str = NO_LANGUAGE
     context: bool = True
+    show_weights: bool = True
     description: str = ""
 
     @property

@@ -24,8 +24,12 @@ MU = [0.0, 0.0, 0.0, 3.0]
 CONFIDENCE = [0.2, 0.2, 0.2, 0.9]
 DPHI = {"cone_distance": 2.0, "lane_alignment": -0.5}
 DUMMY_KEY = "sk-test-0123456789abcdefDUMMY"
-# LM_att and LM_pref, with ΔΦ and again without it for the no-context rule.
-PARSE_REQUESTS = 4
+# LM_att and LM_pref for three readings: with ΔΦ and the weights; without either (no-context);
+# without ΔΦ (no-context-reference, as the authors' code).
+PARSE_REQUESTS = 6
+# LM_att is never shown the weights, so the two readings without ΔΦ send it the same request
+# and a cache answers the second.
+PARSE_CACHED = 5
 
 
 @pytest.fixture
@@ -69,8 +73,13 @@ def test_local_backend_answer_moves_the_weights_as_the_maths_says(server):
     # What went over the wire: the litellm "openai/llama3" model as the server's own name,
     # the paper's temperatures and the JSON reply format.
     bodies = [r.body for r in server.requests]
-    assert [b["model"] for b in bodies] == ["llama3"] * 4  # with and without ΔΦ (no-context)
-    assert [b["temperature"] for b in bodies] == [0.1, 0.3] * 2
+    assert [b["model"] for b in bodies] == ["llama3"] * PARSE_REQUESTS
+    assert [b["temperature"] for b in bodies] == [0.1, 0.3] * 3
+    # What each reading's LM_pref was shown: no-context sees neither ΔΦ nor the weights.
+    prompts = [b["messages"][-1]["content"] for b in bodies[1::2]]
+    assert "+2.000" in prompts[0] and "- cone_distance: 1.000" in prompts[0]
+    assert "+2.000" not in prompts[1] and "- cone_distance: not available" in prompts[1]
+    assert "+2.000" not in prompts[2] and "- cone_distance: 1.000" in prompts[2]
     assert all(b["response_format"] == {"type": "json_object"} for b in bodies)
     for stage in ("attention", "preference"):
         trace = out["trace"][stage]
@@ -261,9 +270,9 @@ def test_bad_timeout_setting_names_the_variable(server, monkeypatch):
 def test_a_cached_rerun_makes_no_request_and_gives_identical_numbers(server, tmp_path):
     cache = tmp_path / "cache"
     first = parsed(parse(server, "--cache", str(cache)))
-    assert server.count() == PARSE_REQUESTS
+    assert server.count() == PARSE_CACHED
     again = parsed(parse(server, "--cache", str(cache)))
-    assert server.count() == PARSE_REQUESTS  # nothing new reached the server
+    assert server.count() == PARSE_CACHED  # nothing new reached the server
     for key in ("gate", "confidence", "mu", "delta"):
         assert again[key] == first[key]
     for stage in ("attention", "preference"):
@@ -271,7 +280,7 @@ def test_a_cached_rerun_makes_no_request_and_gives_identical_numbers(server, tmp
         assert again["trace"][stage]["attempts"] == 0
         assert again["trace"][stage]["replies"] == first["trace"][stage]["replies"]
     entries = sorted(cache.rglob("*.json"))
-    assert len(entries) == PARSE_REQUESTS and not list(cache.rglob("*.tmp"))
+    assert len(entries) == PARSE_CACHED and not list(cache.rglob("*.tmp"))
     entry = json.loads(entries[0].read_text())
     assert set(entry) == {"format", "request", "reply"}
     assert set(entry["request"]) == {"model", "messages", "temperature", "response_format"}
@@ -279,7 +288,7 @@ def test_a_cached_rerun_makes_no_request_and_gives_identical_numbers(server, tmp
 
 def test_the_default_cache_is_the_user_cache_dir(server, tmp_path):
     parsed(parse(server))
-    assert len(list((tmp_path / "default-cache").rglob("*.json"))) == PARSE_REQUESTS
+    assert len(list((tmp_path / "default-cache").rglob("*.json"))) == PARSE_CACHED
 
 
 def test_offline_replays_a_shared_cache_and_fails_loudly_on_a_miss(server, tmp_path):
@@ -313,7 +322,7 @@ def test_a_different_model_is_a_different_cache_entry(server, tmp_path):
     cache = str(tmp_path / "cache")
     parsed(parse(server, "--cache", cache))
     parsed(parse(server, "--cache", cache, "--model", "other"))
-    assert server.count() == 2 * PARSE_REQUESTS
+    assert server.count() == 2 * PARSE_CACHED
 
 
 # -- speech --------------------------------------------------------------------------------
@@ -340,12 +349,12 @@ def test_audio_is_transcribed_then_parsed_and_cached(server, monkeypatch, record
     assert out["utterance"] == "Stay away from the cones."
     upload = next(r for r in server.requests if r.path == TRANSCRIPTIONS)
     assert b"whisper-1" in upload.raw and b"said.wav" in upload.raw
-    assert server.count(TRANSCRIPTIONS) == 1 and server.count(CHAT) == PARSE_REQUESTS
+    assert server.count(TRANSCRIPTIONS) == 1 and server.count(CHAT) == PARSE_CACHED
     again = parsed(
         parse(server, "--audio", str(recording), "--cache", cache, backend="openai", text=None)
     )
     assert again["delta"] == out["delta"]
-    assert server.count(TRANSCRIPTIONS) == 1 and server.count(CHAT) == PARSE_REQUESTS
+    assert server.count(TRANSCRIPTIONS) == 1 and server.count(CHAT) == PARSE_CACHED
 
 
 def test_audio_without_json_prints_the_transcript_first(server, monkeypatch, recording):

@@ -55,6 +55,8 @@ def test_plugins_json_lists_builtins_and_their_names():
         "quicklap",
         "no-context",
         "quicklap-reference",
+        "language-only-reference",
+        "no-context-reference",
         "oracle",
     }
     assert data["qlap_mock"]["backends"] == ["mock"]
@@ -128,6 +130,6 @@ def test_misspelled_hook_fails_loudly(register_plugin):
 
 def test_unknown_names_list_the_choices():
     with pytest.raises(
-        PluginError, match="unknown updater 'fancy'; choose from language-only, masked, no-context"
+        PluginError, match="unknown updater 'fancy'; choose from language-only, language-only-reference, masked"
     ):
         plugins.updaters().get("fancy")

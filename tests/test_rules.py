@@ -74,8 +74,38 @@ def test_zero_attention_and_no_shift_freezes_the_feature():
 
 
 def test_language_only_has_no_physical_term():
-    out = rules.language_only(np.array([1.0]), np.array([0.5]), np.array([4.0]), **CLEAN)
+    out = rules.language_only(
+        np.array([1.0]), np.array([0.5]), np.array([4.0]), dphi=np.array([2.0]), cap=5.0, **CLEAN
+    )
     assert out[0] == pytest.approx(2.0)
+
+
+def test_language_only_caps_mu_exactly_as_quicklap_does():
+    # driving/c, "Steer clear of the cone." with ΔΦ_cone = 0: the mock's μ = 6 at m = 0.9.
+    gate, conf, mu = np.array([0.0, 1.0]), np.array([0.2, 0.9]), np.array([0.0, 6.0])
+    for dphi, expected_shift in ((np.array([0.0, 0.0]), 0.0), (np.array([0.0, 0.5]), 2.5)):
+        lang = rules.language_only(gate, conf, mu, dphi=dphi, cap=5.0, **PAPER)
+        full = rules.quicklap(dphi, gate, conf, mu, cap=5.0, **PAPER)
+        _, w_mu = rules.fusion_weights(gate, conf, **PAPER)
+        np.testing.assert_allclose(lang, w_mu * [0.0, expected_shift], rtol=1e-12)
+        # QuickLAP is language-only plus the physical term w_φΔΦ.
+        w_phi, _ = rules.fusion_weights(gate, conf, **PAPER)
+        np.testing.assert_allclose(full, lang + w_phi * dphi, rtol=1e-12)
+
+
+def test_language_only_reference_is_the_gated_uncapped_shift():
+    # driving_spec §7.4: θ ← θ + g ⊙ w_μ μ; c = 0.8 gives w_μ = 0.9175; μ = 5 uncapped.
+    out = rules.language_only_reference(
+        np.array([0.0, 1.0]),
+        np.array([0.8, 0.8]),
+        np.array([5.0, 5.0]),
+        alpha=1.0,
+        k=1.2,
+        eps=1e-4,
+        p=2.0,
+    )
+    assert out[0] == 0.0
+    assert out[1] == pytest.approx(5.0 * 0.9175, abs=1e-3)
 
 
 def test_reference_rule_matches_authors_stub_run():

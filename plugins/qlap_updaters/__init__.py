@@ -24,7 +24,9 @@ def _masked(x: UpdateInputs) -> np.ndarray:
 
 def _language_only(x: UpdateInputs) -> np.ndarray:
     i = x.interpretation
-    return rules.language_only(i.gate, i.confidence, i.mu, **_map_params(x))
+    return rules.language_only(
+        i.gate, i.confidence, i.mu, dphi=x.dphi, cap=x.params.cap, **_map_params(x)
+    )
 
 
 def _quicklap(x: UpdateInputs) -> np.ndarray:
@@ -32,12 +34,19 @@ def _quicklap(x: UpdateInputs) -> np.ndarray:
     return rules.quicklap(x.dphi, i.gate, i.confidence, i.mu, cap=x.params.cap, **_map_params(x))
 
 
+def _reference_params(x: UpdateInputs) -> dict[str, float]:
+    p = x.params
+    return {"alpha": p.alpha, "k": p.k, "eps": p.reference_eps, "p": p.p}
+
+
 def _quicklap_reference(x: UpdateInputs) -> np.ndarray:
     i = x.interpretation
-    p = x.params
-    return rules.quicklap_reference(
-        x.dphi, i.gate, i.confidence, i.mu, alpha=p.alpha, k=p.k, eps=p.reference_eps, p=p.p
-    )
+    return rules.quicklap_reference(x.dphi, i.gate, i.confidence, i.mu, **_reference_params(x))
+
+
+def _language_only_reference(x: UpdateInputs) -> np.ndarray:
+    i = x.interpretation
+    return rules.language_only_reference(i.gate, i.confidence, i.mu, **_reference_params(x))
 
 
 def _oracle(x: UpdateInputs) -> np.ndarray:
@@ -50,13 +59,14 @@ UPDATERS = (
         "masked",
         _masked,
         language=ATTENTION,
-        description="pHRI gated by LM_att: Δθ_i = lr(r_i+ε_prior)ΔΦ_i (learning.lr.masked)",
+        description="pHRI gated by LM_att: Δθ_i = α(r_i+ε_prior)ΔΦ_i (learning.lr.masked "
+        "replaces α)",
     ),
     Updater(
         "language-only",
         _language_only,
         language=FULL,
-        description="QuickLAP without the physical term: Δθ_i = μ_i/(Λ_iσ²_i+1)",
+        description="QuickLAP without the physical term: Δθ_i = capped μ_i/(Λ_iσ²_i+1)",
     ),
     Updater(
         "quicklap",
@@ -69,13 +79,29 @@ UPDATERS = (
         _language_only,
         language=FULL,
         context=False,
-        description="language-only, the interpreter given no ΔΦ (paper's No-Context baseline)",
+        show_weights=False,
+        description="language-only, the interpreter shown neither ΔΦ nor the current weights "
+        "(the paper's No-Context baseline)",
     ),
     Updater(
         "quicklap-reference",
         _quicklap_reference,
         language=FULL,
         description="the authors' code: Δθ = r⊙(w_φΔΦ + w_μμ), 0/1 gate, no cap",
+    ),
+    Updater(
+        "language-only-reference",
+        _language_only_reference,
+        language=FULL,
+        description="the authors' language-only code: Δθ = r⊙w_μμ, 0/1 gate, no cap",
+    ),
+    Updater(
+        "no-context-reference",
+        _language_only_reference,
+        language=FULL,
+        context=False,
+        description="the authors' no-context code: language-only-reference, the interpreter "
+        "shown no ΔΦ but the current weights",
     ),
     Updater(
         "oracle", _oracle, description="sets θ to the scenario's ground truth at the first update"

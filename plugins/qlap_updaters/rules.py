@@ -82,12 +82,15 @@ def language_only(
     eps_prior: float,
     eps_var: float,
     p: float,
+    dphi: np.ndarray,
+    cap: float,
 ) -> np.ndarray:
-    """The MAP update without its physical term: Δθ_i = μ_i / (Λ_i σ²_i + 1)."""
+    """The MAP update without its physical term: Δθ_i = μ̃_i / (Λ_i σ²_i + 1), μ̃ capped at
+    cap·|ΔΦ_i| exactly as in :func:`quicklap` (the paper caps every LLM-generated shift)."""
     _, w_mu = fusion_weights(
         gate, confidence, alpha=alpha, k=k, eps_prior=eps_prior, eps_var=eps_var, p=p
     )
-    return w_mu * np.asarray(mu, dtype=float)
+    return w_mu * cap_mu(mu, dphi, cap)
 
 
 def reference_weights(
@@ -115,3 +118,18 @@ def quicklap_reference(
     return np.asarray(gate, dtype=float) * (
         w_phi * np.asarray(dphi, dtype=float) + w_mu * np.asarray(mu, dtype=float)
     )
+
+
+def language_only_reference(
+    gate: np.ndarray,
+    confidence: np.ndarray,
+    mu: np.ndarray,
+    *,
+    alpha: float,
+    k: float,
+    eps: float,
+    p: float,
+) -> np.ndarray:
+    """The authors' language-only code: Δθ = r ⊙ w_μ μ, the gate multiplicative, μ uncapped."""
+    _, w_mu = reference_weights(confidence, alpha=alpha, k=k, eps=eps, p=p)
+    return np.asarray(gate, dtype=float) * w_mu * np.asarray(mu, dtype=float)

@@ -81,6 +81,14 @@ CacheOpt = Annotated[
     typer.Option("--cache", help="Directory of cached model replies (default: user cache dir)."),
 ]
 NoCacheOpt = Annotated[bool, typer.Option("--no-cache", help="Neither read nor write the cache.")]
+ReplaySeedsOpt = Annotated[
+    int,
+    typer.Option(
+        "--replay-seeds",
+        min=0,
+        help="Also replay the final weights, without corrections, on N held-out seeds.",
+    ),
+]
 OfflineOpt = Annotated[
     bool, typer.Option("--offline", help="Answer only from the cache; a miss is an error.")
 ]

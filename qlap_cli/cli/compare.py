@@ -14,6 +14,7 @@ from qlap_cli.cli.common import (
     ModelOpt,
     NoCacheOpt,
     OfflineOpt,
+    ReplaySeedsOpt,
     backend_settings,
     echo_json,
     make_console,
@@ -66,13 +67,35 @@ def compare_command(
         str, typer.Option("--out", help="Directory for results.csv, summary.json and figures.")
     ] = "qlap-results",
     regret: Annotated[bool, typer.Option("--regret", help="Also compute regret.")] = False,
+    replay_seeds: ReplaySeedsOpt = 0,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            help="A grid axis over a scenario key for every rule, KEY=V1,V2,... "
+            "(e.g. learning.lr.phri=0.5,2 or episode.windows=[[8,17]],[[8,13]]); repeatable.",
+        ),
+    ] = None,
+    tune: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--tune",
+            help="A grid axis for one rule, METHOD:KEY=V1,V2,...; the tables then also show "
+            "each rule at its best setting (see --tune-by); repeatable.",
+        ),
+    ] = None,
+    tune_by: Annotated[
+        str,
+        typer.Option("--tune-by", help="What 'best setting' minimises: nmse or replay_regret."),
+    ] = "nmse",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
-    """Run every (scenario, method, utterance, seed) episode; resume where a run stopped."""
+    """Run every (scenario, method, setting, utterance, seed) episode; resume where a run
+    stopped."""
     from concurrent.futures import ProcessPoolExecutor
 
     from qlap_cli import outputs
-    from qlap_cli.sweep import execute, plan, report
+    from qlap_cli.sweep import execute, plan, report, summary
     from qlap_cli.sweep.results import RESULTS
 
     if seeds is not None and seed_list is not None:
@@ -83,6 +106,10 @@ def compare_command(
     if len(set(names)) != len(names):
         raise QlapError("two scenarios share a name; give each scenario file a distinct name")
     upds = assemble.method_list(methods)
+    tune_metric = summary.tune_metric(tune_by)
+    axes = [plan.parse_axis(text) for text in set_ or []]
+    axes += [plan.parse_tune(text, [u.name for u in upds]) for text in tune or []]
+    _check_axes(scns, upds, axes)
     words = plan.read_utterances(utterances)
     settings = backend_settings(model, api_base, cache, no_cache, offline)
     network = False
@@ -90,8 +117,10 @@ def compare_command(
         probe = assemble.backend(scns[0], backend, **settings)
         network = bool(getattr(probe, "network", False))
     out_dir = outputs.output_dir(out)
-    jobs = plan.plan(scns, upds, words, seed_values, backend=backend, model=model)
-    sweep_settings = plan.SweepSettings(backend=backend, backend_settings=settings, regret=regret)
+    sweep_settings = plan.SweepSettings(
+        backend=backend, backend_settings=settings, regret=regret, replay_seeds=replay_seeds
+    )
+    jobs = plan.plan(scns, upds, words, seed_values, sweep_settings, axes=axes)
     console = make_console(stderr=as_json)
     if network:
         # Episodes waiting on a model: one process each, so their simulation CPU spreads over
@@ -123,7 +152,7 @@ def compare_command(
         f"{outcome.skipped} already done, {outcome.failed} rows failed"
         f" → {out_dir / RESULTS}"
     )
-    data = report.write_all(outcome.rows, out_dir, console)
+    data = report.write_all(outcome.rows, out_dir, console, tune_by=tune_metric)
     if as_json:
         echo_json(data)
     if data["failed"]:
@@ -133,17 +162,51 @@ def compare_command(
 @user_errors
 def report_command(
     directory: Annotated[str, typer.Argument(help="The --out directory of a sweep.")],
+    tune_by: Annotated[
+        str,
+        typer.Option("--tune-by", help="What 'best setting' minimises: nmse or replay_regret."),
+    ] = "nmse",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Re-print a sweep's tables and redraw its figures from results.csv (finished or not)."""
     from pathlib import Path
 
-    from qlap_cli.sweep import report
+    from qlap_cli.sweep import report, summary
 
     out_dir = Path(directory)
-    data = report.write_all(report.rows_from(out_dir), out_dir, make_console(stderr=as_json))
+    metric = summary.tune_metric(tune_by)
+    data = report.write_all(
+        report.rows_from(out_dir), out_dir, make_console(stderr=as_json), tune_by=metric
+    )
     if as_json:
         echo_json(data)
+
+
+def _check_axes(scenarios, updaters, axes) -> None:
+    """Load every scenario at every setting the grid will use, exactly as a worker will (the
+    overrides applied to the YAML, then the loader's checks; a ``simulation`` key also builds
+    the domain), so a bad value is one line now rather than a column of failed rows later."""
+    from qlap_cli.errors import ScenarioError
+    from qlap_cli.sweep import plan
+
+    def check(setting, flag: str) -> None:
+        for scn in scenarios:
+            try:
+                checked = assemble.scenario(scn.path, setting)
+                if any(key.split(".")[0] == "simulation" for key, _ in setting):
+                    assemble.domain(checked)
+            except ScenarioError as err:
+                raise QlapError(f"{flag}: {err}") from None
+
+    for axis in axes:
+        for value in axis.values:
+            point = ((axis.key, value),)
+            flag = "--set " if axis.methods is None else f"--tune {','.join(axis.methods)}:"
+            check(point, flag + plan.label(point))
+    combined = {plan.label(s): s for u in updaters for s in plan.settings_for(axes, u.name)}
+    for text, setting in combined.items():
+        if len(setting) > 1:
+            check(setting, f"the setting {text}")
 
 
 def _fork_context():

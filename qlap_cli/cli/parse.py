@@ -95,8 +95,11 @@ def _audio_path(text: str | None, audio: str | None):
     from pathlib import Path
 
     if audio is None:
-        if text is None or not text.strip():
-            raise QlapError("give what the person said as TEXT, or a recording with --audio FILE")
+        if text is None:
+            raise QlapError(
+                "give what the person said as TEXT ('' for a silent correction), "
+                "or a recording with --audio FILE"
+            )
         return None
     if text is not None:
         raise QlapError("give either TEXT or --audio FILE, not both")
@@ -125,7 +128,8 @@ def _print_parse(report: dict[str, Any]) -> None:
     backend = report["backend"]["backend"]
     names = report["features"]
     console = make_console()
-    table = Table(title=f"“{report['utterance']}” — {report['scenario']}, backend {backend}")
+    said = "(silence)" if report["silent"] else f"“{report['utterance']}”"
+    table = Table(title=f"{said} — {report['scenario']}, backend {backend}")
     table.add_column("feature", no_wrap=True)
     keys = {
         "ΔΦ": "dphi",
@@ -141,13 +145,36 @@ def _print_parse(report: dict[str, Any]) -> None:
     for name in names:
         table.add_row(name, *(f"{report[key][name]:+.3f}" for key in keys.values()))
     console.print(table)
-    deltas = Table(title="Δθ each rule would apply")
-    deltas.add_column("feature", no_wrap=True)
-    for method in report["delta"]:
-        deltas.add_column(method, justify="right")
-    for name in names:
-        deltas.add_row(name, *(f"{d[name]:+.3f}" for d in report["delta"].values()))
-    console.print(deltas)
+    if report["silent"]:
+        console.print("silence: nothing attended and no language model asked")
+    for reading in [] if report["silent"] else report["withheld"]:
+        shown = {"ΔΦ": reading["dphi_shown"], "weights": reading["weights_shown"]}
+        hidden = [what for what, seen in shown.items() if not seen]
+        title = f"what {', '.join(reading['methods'])} read without {' or '.join(hidden)}"
+        withheld = Table(title=title)
+        withheld.add_column("feature", no_wrap=True)
+        for column in ("gate r", "conf m", "μ"):
+            withheld.add_column(column, justify="right")
+        for name in names:
+            withheld.add_row(
+                name, *(f"{reading[key][name]:+.3f}" for key in ("gate", "confidence", "mu"))
+            )
+        console.print(withheld)
+    # The authors' code variants get a table of their own, so no rule's name is cut short.
+    reference = [m for m in report["delta"] if m.endswith("-reference")]
+    for title, methods in (
+        ("Δθ each rule would apply", [m for m in report["delta"] if m not in reference]),
+        ("Δθ of the authors' code variants (0/1 gate, μ uncapped)", reference),
+    ):
+        if not methods:
+            continue
+        deltas = Table(title=title)
+        deltas.add_column("feature", no_wrap=True)
+        for method in methods:
+            deltas.add_column(method, justify="right", no_wrap=True)
+        for name in names:
+            deltas.add_row(name, *(f"{report['delta'][m][name]:+.3f}" for m in methods))
+        console.print(deltas)
     reason = report["trace"].get("attention", {}).get("reason")
     if reason:
         console.print(f"attention: {reason}")

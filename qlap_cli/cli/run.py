@@ -14,6 +14,7 @@ from qlap_cli.cli.common import (
     ModelOpt,
     NoCacheOpt,
     OfflineOpt,
+    ReplaySeedsOpt,
     backend_settings,
     echo_json,
     make_console,
@@ -37,7 +38,11 @@ def run_command(
     offline: OfflineOpt = False,
     utterance: Annotated[
         str | None,
-        typer.Option("--utterance", "-u", help="What the human says (default: scenario's)."),
+        typer.Option(
+            "--utterance",
+            "-u",
+            help="What the human says (default: the scenario's; '' for silent corrections).",
+        ),
     ] = None,
     seed: Annotated[
         int | None, typer.Option("--seed", min=0, help="World seed (default: scenario's).")
@@ -51,6 +56,7 @@ def run_command(
     regret: Annotated[
         bool, typer.Option("--regret", help="Also run the oracle episode and report regret.")
     ] = False,
+    replay_seeds: ReplaySeedsOpt = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
 ) -> None:
     """Run one closed-loop episode: the robot drives, the simulated human corrects and speaks,
@@ -69,15 +75,16 @@ def run_command(
     out_dir = outputs.output_dir(out) if out else None
     render_path = _render_path(render) if render else None
     dom = assemble.domain(scn)
-    with EpisodeProgress(
-        scn.episode.steps * (2 if regret else 1), f"{scn.name} {upd.name}"
-    ) as advance:
+    # The episode, the oracle's (with --regret), and two replays per replay seed.
+    episodes = 1 + regret + 2 * (1 + replay_seeds)
+    with EpisodeProgress(scn.episode.steps * episodes, f"{scn.name} {upd.name}") as advance:
         result = runner.run(scn, dom, upd, lm, utterance=utterance, seed=seed, progress=advance)
         if regret:
             oracle = runner.run(
                 scn, dom, assemble.updater("oracle"), None, seed=result.seed, progress=advance
             )
             runner.with_regret(result, oracle)
+        runner.with_replay(result, dom, held_out=replay_seeds, progress=advance)
     data = result.as_dict()
     if out_dir is not None:
         outputs.write_json(out_dir / "result.json", data)
@@ -123,9 +130,24 @@ def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
     console.print(table)
     line = f"NMSE {data['nmse']:.4f} (mean per feature {data['nmse_mean']:.4f})"
     if "regret" in data:
-        line += f" · regret {data['regret']:.2f}"
+        line += f" · in-episode regret {data['regret']:.2f}"
     console.print(line + f" · {data['wall_s']:.2f} s")
-    if data["utterance"]:
+    replay = data["replay"]
+    console.print(
+        f"replay without corrections, seed {replay['seed']}: regret {replay['regret']:.2f} "
+        f"(θ*·ΣΦ {replay['return']:.2f}; θ* itself {replay['oracle_return']:.2f})"
+    )
+    held = replay.get("held_out")
+    if held:
+        console.print(
+            f"replay on {len(held['seeds'])} held-out seeds: mean regret {held['regret']:.2f} "
+            f"(θ*·ΣΦ {held['return']:.2f}; θ* itself {held['oracle_return']:.2f})"
+        )
+    if data["sign_flips"]:
+        console.print(f"[yellow]sign flipped vs θ*: {', '.join(data['sign_flips'])}[/yellow]")
+    if data["utterance"] == "":
+        console.print("utterance: (silence) — nothing attended, no language model asked")
+    elif data["utterance"]:
         console.print(f"utterance: “{data['utterance']}” via {data['backend']['backend']}")
     for fb in data["fallbacks"]:
         console.print(

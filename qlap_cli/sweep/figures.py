@@ -7,7 +7,12 @@ from typing import Any
 
 import numpy as np
 
-FIGURES = ("nmse_by_scenario.png", "convergence.png", "utterances.png")
+FIGURES = (
+    "nmse_by_scenario.png",
+    "convergence.png",
+    "utterances.png",
+    "replay_regret_by_scenario.png",
+)
 
 
 def _pyplot():
@@ -19,7 +24,14 @@ def _pyplot():
     return plt
 
 
-def _grouped_bars(ax, groups: list[str], methods: list[str], cells: dict, label: str) -> None:
+def _grouped_bars(
+    ax,
+    groups: list[str],
+    methods: list[str],
+    cells: dict,
+    label: str,
+    ylabel: str = "NMSE (sum form; lower is better)",
+) -> None:
     width = 0.8 / max(len(methods), 1)
     x = np.arange(len(groups))
     for i, method in enumerate(methods):
@@ -39,7 +51,7 @@ def _grouped_bars(ax, groups: list[str], methods: list[str], cells: dict, label:
         rotation=15 if max(map(len, groups), default=0) > 12 else 0,
         ha="right" if max(map(len, groups), default=0) > 12 else "center",
     )
-    ax.set_ylabel("NMSE (sum form; lower is better)")
+    ax.set_ylabel(ylabel)
     ax.set_title(label)
     # Outside the axes, so the legend never hides a bar.
     ax.legend(title="method", fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -47,13 +59,14 @@ def _grouped_bars(ax, groups: list[str], methods: list[str], cells: dict, label:
 
 
 def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
-    """Write the three figures into ``out_dir``; returns their paths."""
+    """Write the figures into ``out_dir``; returns their paths."""
     plt = _pyplot()
-    methods = summary["methods"]
+    methods = summary["labels"]
     paths = []
+    width = max(6, 1.6 * len(summary["scenarios"]) + 2)
 
-    fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(summary["scenarios"]) + 2), 4.2))
-    cells = {(c["scenario"], c["method"]): (c["nmse"], c["sem"]) for c in summary["by_scenario"]}
+    fig, ax = plt.subplots(figsize=(width, 4.2))
+    cells = {(c["scenario"], c["label"]): (c["nmse"], c["sem"]) for c in summary["by_scenario"]}
     _grouped_bars(
         ax, summary["scenarios"], methods, cells, "NMSE by scenario (mean ± SEM across utterances)"
     )
@@ -67,7 +80,7 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
         k = np.array([c["after"] for c in curve])
         mean = np.array([c["nmse"] for c in curve])
         sem = np.array([c["sem"] for c in curve])
-        (line,) = ax.plot(k, mean, marker="o", label=entry["method"])
+        (line,) = ax.plot(k, mean, marker="o", label=entry["label"])
         ax.fill_between(k, mean - sem, mean + sem, alpha=0.2, color=line.get_color())
     ax.set_xlabel("interventions so far")
     ax.set_ylabel("NMSE (sum form)")
@@ -78,7 +91,7 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
     paths.append(_save(fig, out_dir / FIGURES[1], plt))
 
     fig, ax = plt.subplots(figsize=(max(7, 1.5 * len(summary["utterances"]) + 2), 4.6))
-    cells = {(c["utterance"], c["method"]): (c["nmse"], c["sem"]) for c in summary["by_utterance"]}
+    cells = {(c["utterance"], c["label"]): (c["nmse"], c["sem"]) for c in summary["by_utterance"]}
     _grouped_bars(
         ax,
         summary["utterances"],
@@ -87,6 +100,22 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
         "NMSE by utterance (mean ± SEM over scenarios and seeds)",
     )
     paths.append(_save(fig, out_dir / FIGURES[2], plt))
+
+    fig, ax = plt.subplots(figsize=(width, 4.2))
+    cells = {
+        (c["scenario"], c["label"]): (c["replay_regret"], c["replay_regret_sem"])
+        for c in summary["by_scenario"]
+    }
+    _grouped_bars(
+        ax,
+        summary["scenarios"],
+        methods,
+        cells,
+        "Replay regret by scenario (mean ± SEM across utterances)",
+        "θ*-return lost in a correction-free replay (lower is better)",
+    )
+    ax.axhline(0.0, color="black", linewidth=0.8)
+    paths.append(_save(fig, out_dir / FIGURES[3], plt))
     return paths
 
 

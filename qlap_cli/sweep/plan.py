@@ -1,13 +1,17 @@
-"""The grid of a sweep: every (scenario, method, utterance, seed) as one :class:`Job`.
+"""The grid of a sweep: every (scenario, method, setting, utterance, seed) as one :class:`Job`.
 
-Rules that use no language run once per (scenario, seed) and are reported under every
-utterance. Each job carries a fingerprint of what its numbers depend on, so a resumed sweep
-re-runs what changed.
+A *setting* is one point of the sweep's extra :class:`Axis` values (``--set``, ``--tune``):
+each axis names a key and the values it takes, for every rule or only some. Rules that use
+no language run once per (scenario, setting, seed) and are reported under every utterance.
+Each job carries a fingerprint of what its numbers depend on, so a resumed sweep re-runs what
+changed.
 """
 
 from __future__ import annotations
 
 import hashlib
+import itertools
+import json
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
@@ -50,6 +54,84 @@ def read_utterances(spec: str) -> list[str] | None:
     return list(dict.fromkeys(items))
 
 
+#: One point of a sweep's axes: (key, value) pairs, in the order the axes were given.
+Setting = tuple[tuple[str, Any], ...]
+
+
+@dataclass(frozen=True)
+class Axis:
+    """One more dimension of the grid: ``key`` takes each of ``values`` in turn.
+
+    ``methods`` limits the axis to those rules (``--tune``); ``None`` applies it to every rule
+    (``--set``). A dotted scenario key (``learning.lr.phri``) overrides the scenario's YAML
+    before validation; the worker is where any other kind of key would be given its meaning.
+    """
+
+    key: str
+    values: tuple[Any, ...]
+    methods: frozenset[str] | None = None
+
+    def applies_to(self, method: str) -> bool:
+        return self.methods is None or method in self.methods
+
+
+def parse_axis(text: str, flag: str = "--set", methods: frozenset[str] | None = None) -> Axis:
+    """``KEY=V1,V2,...`` as an :class:`Axis`; the values are read as a YAML flow list, so
+    ``episode.windows=[[8,17],[20,29]],[[8,13]]`` gives two window lists."""
+    key, sep, values_text = text.partition("=")
+    key = key.strip()
+    example = f"{flag} learning.lr.phri=0.5,1,2"
+    if not sep or not key or not values_text.strip():
+        raise QlapError(f"{flag} {text!r}: expected KEY=V1,V2,..., e.g. {example}")
+    try:
+        values = yaml.safe_load(f"[{values_text}]")
+    except yaml.YAMLError:
+        raise QlapError(
+            f"{flag} {text!r}: the values are not a comma-separated list; quote text that "
+            "contains commas"
+        ) from None
+    unique = {label_value(v): v for v in values}
+    return Axis(key, tuple(unique.values()), methods)
+
+
+def parse_tune(text: str, method_names: Sequence[str]) -> Axis:
+    """``METHOD:KEY=V1,V2,...`` (``--tune``): an axis for that one rule."""
+    method, sep, rest = text.partition(":")
+    method = method.strip()
+    if not sep or not method:
+        raise QlapError(
+            f"--tune {text!r}: expected METHOD:KEY=V1,V2,..., "
+            "e.g. --tune phri:learning.lr.phri=0.25,0.5,1,2"
+        )
+    if method not in method_names:
+        raise QlapError(
+            f"--tune {text!r}: '{method}' is not one of --methods ({', '.join(method_names)})"
+        )
+    return parse_axis(rest, "--tune", frozenset({method}))
+
+
+def settings_for(axes: Sequence[Axis], method: str) -> list[Setting]:
+    """Every setting ``method`` runs at: the product of the axes that apply to it."""
+    mine = [a for a in axes if a.applies_to(method)]
+    keys = [a.key for a in mine]
+    return [
+        tuple(zip(keys, combo, strict=True))
+        for combo in itertools.product(*(a.values for a in mine))
+    ]
+
+
+def label_value(value: Any) -> str:
+    """A value as it appears in the ``overrides`` column (compact JSON; text as it is)."""
+    if isinstance(value, str):
+        return value
+    return json.dumps(value, separators=(",", ":"))
+
+
+def label(setting: Setting) -> str:
+    """The ``overrides`` column of a setting: ``learning.lr.phri=2; learning.k=1.5``."""
+    return "; ".join(f"{key}={label_value(value)}" for key, value in setting)
+
+
 @dataclass(frozen=True)
 class Job:
     """One episode to run; ``utterance`` is ``None`` for rules that use no language."""
@@ -61,6 +143,11 @@ class Job:
     seed: int
     reported_under: tuple[str, ...]
     fingerprint: str = ""
+    setting: Setting = ()
+
+    @property
+    def overrides(self) -> str:
+        return label(self.setting)
 
 
 @dataclass(frozen=True)
@@ -68,6 +155,11 @@ class SweepSettings:
     backend: str | None
     backend_settings: dict[str, Any]
     regret: bool
+    replay_seeds: int = 0
+
+
+#: Bumped when rows gain or change measures, so a resumed sweep re-runs rows made before.
+ROW_FORMAT = 2
 
 
 def plan(
@@ -75,36 +167,39 @@ def plan(
     methods: Sequence[Any],
     utterances: list[str] | None,
     seeds: Sequence[int],
+    settings: SweepSettings,
     *,
-    backend: str | None = None,
-    model: str | None = None,
+    axes: Sequence[Axis] = (),
 ) -> list[Job]:
-    """All episodes of a sweep, language-free rules once per (scenario, seed).
+    """All episodes of a sweep, language-free rules once per (scenario, setting, seed).
 
     Each job carries a fingerprint of what its numbers depend on (the scenario file's bytes,
-    and for language rules the backend and model), so a rerun after an edit re-runs the
-    episodes it changed instead of keeping stale rows.
+    the setting, what the rows measure, and for language rules the backend and model), so a
+    rerun after an edit re-runs the episodes it changed instead of keeping stale rows.
     """
+    model = settings.backend_settings.get("model")
+    measures = f"{ROW_FORMAT}:{settings.regret}:{settings.replay_seeds}"
     jobs = []
     for scn in scenarios:
         words = utterances if utterances is not None else list(scn.utterances)
         content = Path(scn.path).read_bytes() if scn.path else b""
-        lm = f"{backend or scn.llm.backend}:{model or scn.llm.model or ''}"
+        lm = f"{settings.backend or scn.llm.backend}:{model or scn.llm.model or ''}"
         for upd in methods:
-            mark = _fingerprint(content, upd.name, lm if upd.uses_language else "")
-            for seed in seeds:
-                if upd.uses_language:
-                    jobs += [
-                        Job(scn.name, str(scn.path), upd.name, u, seed, (u,), mark) for u in words
-                    ]
-                else:
-                    jobs.append(
-                        Job(scn.name, str(scn.path), upd.name, None, seed, tuple(words), mark)
-                    )
+            for setting in settings_for(axes, upd.name):
+                mark = _fingerprint(
+                    content, upd.name, lm if upd.uses_language else "", label(setting), measures
+                )
+                for seed in seeds:
+                    at = (scn.name, str(scn.path), upd.name)
+                    if upd.uses_language:
+                        jobs += [Job(*at, u, seed, (u,), mark, setting) for u in words]
+                    else:
+                        jobs.append(Job(*at, None, seed, tuple(words), mark, setting))
     return jobs
 
 
-def _fingerprint(content: bytes, method: str, backend: str) -> str:
+def _fingerprint(content: bytes, *parts: str) -> str:
     digest = hashlib.sha256(content)
-    digest.update(f"\0{method}\0{backend}".encode())
+    for part in parts:
+        digest.update(f"\0{part}".encode())
     return digest.hexdigest()[:12]

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from pathlib import Path
 from typing import Any
 
@@ -11,47 +12,85 @@ from qlap_cli.sweep import figures, summary
 from qlap_cli.sweep.results import RESULTS, read_results
 
 
-def _cell(entry: dict[str, Any] | None) -> str:
-    if entry is None:
+def _cell(entry: dict[str, Any] | None, metric: str = "nmse", sem: str = "sem") -> str:
+    if entry is None or not math.isfinite(entry.get(metric, math.nan)):
         return "—"
-    return f"{entry['nmse']:.4f} ± {entry['sem']:.4f}"
+    digits = 4 if metric == "nmse" else 2
+    return f"{entry[metric]:.{digits}f} ± {entry[sem]:.{digits}f}"
 
 
 def print_summary(data: dict[str, Any], console) -> None:
+    from rich.markup import escape
     from rich.table import Table
 
-    methods = data["methods"]
-    for group, title in (
-        ("scenario", "NMSE by scenario (mean ± SEM across utterances)"),
-        ("utterance", "NMSE by utterance (mean ± SEM over scenarios and seeds)"),
+    labels = data["labels"]
+    for group, metric, sem, title in (
+        ("scenario", "nmse", "sem", "NMSE by scenario (mean ± SEM across utterances)"),
+        (
+            "scenario",
+            "replay_regret",
+            "replay_regret_sem",
+            "Replay regret by scenario: θ*-return lost by the final weights without "
+            "corrections (mean ± SEM across utterances)",
+        ),
+        ("utterance", "nmse", "sem", "NMSE by utterance (mean ± SEM over scenarios and seeds)"),
     ):
         table = Table(title=title)
         table.add_column(group)
-        for m in methods:
-            table.add_column(m, justify="right")
-        cells = {(c[group], c["method"]): c for c in data[f"by_{group}"]}
+        for name in labels:
+            table.add_column(escape(name), justify="right", overflow="fold")
+        cells = {(c[group], c["label"]): c for c in data[f"by_{group}"]}
         for name in data[f"{group}s"]:
-            table.add_row(name, *(_cell(cells.get((name, m))) for m in methods))
+            table.add_row(escape(name), *(_cell(cells.get((name, m)), metric, sem) for m in labels))
         console.print(table)
 
-    curves = {c["method"]: c["curve"] for c in data["convergence"]}
+    curves = {c["label"]: c["curve"] for c in data["convergence"]}
     steps = max((len(c) for c in curves.values()), default=0)
     table = Table(title="Convergence: mean NMSE after each intervention")
     table.add_column("method")
     for k in range(1, steps + 1):
         table.add_column(f"after {k}", justify="right")
-    for m in methods:
-        table.add_row(m, *(f"{p['nmse']:.4f}" for p in curves.get(m, [])))
+    for m in labels:
+        table.add_row(escape(m), *(f"{p['nmse']:.4f}" for p in curves.get(m, [])))
     console.print(table)
+    if data["tuned"]:
+        _print_tuned(data, console)
     if data["failed"]:
         console.print(
             f"[red]{data['failed']} of {data['episodes']} rows failed; see results.csv[/red]"
         )
 
 
-def write_all(rows: list[dict[str, Any]], out_dir: Path, console) -> dict[str, Any]:
-    """Summary JSON, the three figures and the terminal tables for ``rows``."""
-    data = summary.summarise(rows)
+def _print_tuned(data: dict[str, Any], console) -> None:
+    from rich.markup import escape
+    from rich.table import Table
+
+    table = Table(
+        title=f"Each rule at its best setting by {data['tune_by']} (NMSE · replay regret · setting)"
+    )
+    table.add_column("scenario")
+    for m in data["methods"]:
+        table.add_column(m, justify="right")
+    cells = {(c["scenario"], c["method"]): c for c in data["tuned"]}
+    for name in data["scenarios"]:
+        row = []
+        for m in data["methods"]:
+            c = cells.get((name, m))
+            row.append(
+                "—"
+                if c is None
+                else f"{c['nmse']:.4f} · {c['replay_regret']:.2f}\n"
+                + escape(c["overrides"] or "defaults")
+            )
+        table.add_row(name, *row)
+    console.print(table)
+
+
+def write_all(
+    rows: list[dict[str, Any]], out_dir: Path, console, *, tune_by: str = "nmse"
+) -> dict[str, Any]:
+    """Summary JSON, the figures and the terminal tables for ``rows``."""
+    data = summary.summarise(rows, tune_by)
     outputs.write_json(out_dir / "summary.json", data)
     if any(r.get("status") == "ok" for r in rows):
         figures.draw(data, out_dir)

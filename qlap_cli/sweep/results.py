@@ -1,5 +1,5 @@
-"""``results.csv``: one row per (scenario, method, utterance, seed), rewritten atomically so an
-interrupted sweep always leaves a valid file."""
+"""``results.csv``: one row per (scenario, method, overrides, utterance, seed), rewritten
+atomically so an interrupted sweep always leaves a valid file."""
 
 from __future__ import annotations
 
@@ -12,16 +12,25 @@ from qlap_cli.errors import QlapError
 from qlap_cli.sweep.plan import Job
 
 RESULTS = "results.csv"
-KEY_COLUMNS = ("scenario", "method", "utterance", "seed")
-TEXT_COLUMNS = (*KEY_COLUMNS, "status", "error", "fallback_reasons", "fingerprint")
+KEY_COLUMNS = ("scenario", "method", "overrides", "utterance", "seed")
+# Files written before sweeps had axes have no overrides column: those rows have none.
+REQUIRED_COLUMNS = ("scenario", "method", "utterance", "seed")
+TEXT_COLUMNS = (
+    *KEY_COLUMNS,
+    "status",
+    "error",
+    "fallback_reasons",
+    "flipped_features",
+    "fingerprint",
+)
 
 
 def row_key(row: dict[str, Any]) -> tuple[str, ...]:
-    return tuple(str(row[k]) for k in KEY_COLUMNS)
+    return tuple(str(row.get(k) or "") for k in KEY_COLUMNS)
 
 
 def job_keys(job: Job) -> list[tuple[str, ...]]:
-    return [(job.scenario, job.method, u, str(job.seed)) for u in job.reported_under]
+    return [(job.scenario, job.method, job.overrides, u, str(job.seed)) for u in job.reported_under]
 
 
 def read_results(path: Path) -> list[dict[str, Any]]:
@@ -35,8 +44,10 @@ def read_results(path: Path) -> list[dict[str, Any]]:
         raise QlapError(
             f"{path}: cannot read the results ({err}); move it away to start afresh"
         ) from None
-    if rows and not set(KEY_COLUMNS) <= set(rows[0]):
-        raise QlapError(f"{path}: is not a qlap results file (no {', '.join(KEY_COLUMNS)} columns)")
+    if rows and not set(REQUIRED_COLUMNS) <= set(rows[0]):
+        raise QlapError(
+            f"{path}: is not a qlap results file (no {', '.join(REQUIRED_COLUMNS)} columns)"
+        )
     # Keys and labels stay text (an utterance or a fingerprint may look like a number).
     return [{k: (v if k in TEXT_COLUMNS else _number(v)) for k, v in row.items()} for row in rows]
 
@@ -56,7 +67,9 @@ def write_results(path: Path, rows: Iterable[dict[str, Any]]) -> None:
     from qlap_cli.outputs import atomic_write_text, csv_text
 
     rows = list(rows)
-    columns: dict[str, None] = dict.fromkeys([*KEY_COLUMNS, "status", "error", "nmse", "nmse_mean"])
+    columns: dict[str, None] = dict.fromkeys(
+        [*KEY_COLUMNS, "status", "error", "nmse", "nmse_mean", "replay_regret"]
+    )
     for row in rows:
         columns.update(dict.fromkeys(row))
     table = [{c: row.get(c, "") for c in columns} for row in rows]

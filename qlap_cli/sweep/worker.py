@@ -1,39 +1,72 @@
 """What runs inside a sweep's worker processes: one :class:`Job` in, its result rows out.
 
-Scenarios, domains and backends are built once per process and reused across its jobs.
+Scenarios, domains and backends are built once per process and reused across its jobs; so
+are the oracle's episodes and θ*'s replays, which every rule's job on a seed shares.
 """
 
 from __future__ import annotations
 
+import json
 import time
 from functools import cache
 from typing import Any
 
-from qlap_cli.sweep.plan import Job, SweepSettings
+from qlap_cli.sweep.plan import Job, Setting, SweepSettings
+
+_DOMAINS: dict[tuple[str, str], Any] = {}
+_REPLAYS: dict[tuple[Any, ...], float] = {}
 
 
 @cache
-def _scenario_and_domain(path: str) -> tuple[Any, Any]:
+def _scenario(path: str, setting: str) -> Any:
     from qlap_cli import assemble
 
-    scn = assemble.scenario(path)
-    return scn, assemble.domain(scn)
+    return assemble.scenario(path, json.loads(setting))
 
 
-@cache
-def _backend(path: str, name: str | None, settings: tuple[tuple[str, Any], ...]) -> Any:
+def _world(scn: Any) -> str:
+    """What a domain is built from (settings of learning, episode or words do not matter)."""
+    return json.dumps([scn.domain, scn.feature_names, scn.simulation], sort_keys=True, default=str)
+
+
+def _scenario_and_domain(path: str, setting: str) -> tuple[Any, Any]:
     from qlap_cli import assemble
 
-    scn, _ = _scenario_and_domain(path)
-    return assemble.backend(scn, name, **dict(settings))
+    scn = _scenario(path, setting)
+    key = (path, _world(scn))
+    if key not in _DOMAINS:
+        _DOMAINS[key] = assemble.domain(scn)
+    return scn, _DOMAINS[key]
 
 
 @cache
-def _oracle(path: str, seed: int) -> Any:
+def _backend(path: str, setting: str, name: str | None, settings: tuple[tuple[str, Any], ...]):
+    from qlap_cli import assemble
+
+    return assemble.backend(_scenario(path, setting), name, **dict(settings))
+
+
+@cache
+def _oracle(path: str, setting: str, seed: int) -> Any:
     from qlap_cli import assemble, runner
 
-    scn, dom = _scenario_and_domain(path)
+    scn, dom = _scenario_and_domain(path, setting)
     return runner.run(scn, dom, assemble.updater("oracle"), None, seed=seed)
+
+
+def _oracle_replay(scn: Any, dom: Any, seed: int) -> float:
+    """θ*'s correction-free return on ``seed``: it depends only on the world, the episode's
+    length and θ*, so every rule and setting on that world shares it."""
+    from qlap_cli import runner
+
+    key = (str(scn.path), _world(scn), scn.episode.steps, tuple(scn.ground_truth), seed)
+    if key not in _REPLAYS:
+        _REPLAYS[key] = runner.replay_return(scn, dom, scn.ground_truth, seed)
+    return _REPLAYS[key]
+
+
+def _encode(setting: Setting) -> str:
+    return json.dumps([list(pair) for pair in setting])
 
 
 def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
@@ -45,15 +78,22 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
     try:
         from qlap_cli import assemble, runner
 
-        scn, dom = _scenario_and_domain(job.scenario_path)
+        setting = _encode(job.setting)
+        scn, dom = _scenario_and_domain(job.scenario_path, setting)
         upd = assemble.updater(job.method)
         lm = None
         if upd.uses_language:
             frozen = tuple(sorted(settings.backend_settings.items()))
-            lm = _backend(job.scenario_path, settings.backend, frozen)
+            lm = _backend(job.scenario_path, setting, settings.backend, frozen)
         result = runner.run(scn, dom, upd, lm, utterance=job.utterance, seed=job.seed)
         if settings.regret:
-            runner.with_regret(result, _oracle(job.scenario_path, job.seed))
+            runner.with_regret(result, _oracle(job.scenario_path, setting, job.seed))
+        runner.with_replay(
+            result,
+            dom,
+            held_out=settings.replay_seeds,
+            oracle_return=lambda seed: _oracle_replay(scn, dom, seed),
+        )
         data = result.as_dict()
         base = {
             "status": "ok",
@@ -62,10 +102,14 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
             "nmse_mean": data["nmse_mean"],
             **{f"nmse_after_{i + 1}": x for i, x in enumerate(data["nmse_per_update"])},
             "regret": data.get("regret", ""),
+            **replay_columns(data["replay"]),
+            "sign_flips": len(data["sign_flips"]),
+            "flipped_features": " ".join(data["sign_flips"]),
             "fallbacks": len(data["fallbacks"]),
             "fallback_reasons": " | ".join(f["reason"] for f in data["fallbacks"]),
             "wall_s": round(time.perf_counter() - started, 4),
             **{f"w_{k}": v for k, v in data["final_weights"].items()},
+            **{f"err_{k}": v for k, v in data["weight_errors"].items()},
         }
     except Exception as err:  # noqa: BLE001 - a sweep records any episode failure and goes on
         message = " ".join(f"{type(err).__name__}: {err}".split())
@@ -78,6 +122,7 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
         {
             "scenario": job.scenario,
             "method": job.method,
+            "overrides": job.overrides,
             "utterance": u,
             "seed": job.seed,
             **base,
@@ -85,3 +130,17 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
         }
         for u in job.reported_under
     ]
+
+
+def replay_columns(replay: dict[str, Any]) -> dict[str, float]:
+    """The replay's numbers as result columns (same seed, and held-out seeds if any)."""
+    out = {
+        "replay_return": replay["return"],
+        "replay_oracle_return": replay["oracle_return"],
+        "replay_regret": replay["regret"],
+    }
+    held = replay.get("held_out")
+    if held:
+        out["replay_regret_held_out"] = held["regret"]
+        out["replay_return_held_out"] = held["return"]
+    return out

@@ -51,7 +51,8 @@ learning:
   lr:
     # The authors' code runs pHRI at 0.5 (the paper and their README say 1.0); 0.5 reproduces their table.
     phri: 0.5
-    masked: 1.0
+    # masked has no rate of its own: it steps at alpha (1.0), as the paper's update and the
+    # authors' MaskedLLMPHRILearner (lr 1.0) both do.
 episode:
   steps: 440
   windows: [[45, 55], [85, 95], [125, 135], [165, 175]]

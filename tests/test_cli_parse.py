@@ -6,8 +6,10 @@ import sys
 
 import numpy as np
 import pytest
+import yaml
 from typer.testing import CliRunner
 
+from qlap_cli import assemble
 from qlap_cli.cli import app
 
 runner = CliRunner()
@@ -156,3 +158,69 @@ def test_parse_with_mock_imports_no_simulator_or_llm_client():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_language_only_stays_within_the_cap_and_the_reference_rules_do_not():
+    # ΔΦ_cone = 0: the cap allows no shift at all, whatever the words say.
+    out = parse_json("Steer clear of the cone.", "--dphi", "cone_distance=0")
+    assert out["mu"]["cone_distance"] == 6.0 and out["mu_capped"]["cone_distance"] == 0.0
+    for rule in ("language-only", "quicklap", "no-context"):
+        assert out["delta"][rule]["cone_distance"] == 0.0
+    # The authors' code applies the raw μ through its 0/1 gate: 0.9826 · 6 = 5.895.
+    for rule in ("language-only-reference", "quicklap-reference", "no-context-reference"):
+        assert out["delta"][rule]["cone_distance"] == pytest.approx(5.895, abs=1e-3)
+    # With ΔΦ_cone = 2.1 the cap is 10.5 > 6, so language-only is w_μ·μ.
+    out = parse_json("Steer clear of the cone.")
+    expected = out["w_mu"]["cone_distance"] * out["mu"]["cone_distance"]
+    assert out["delta"]["language-only"]["cone_distance"] == pytest.approx(expected, rel=1e-12)
+
+
+def _scenario_file(tmp_path, edit):
+    raw = yaml.safe_load(assemble.resolve_scenario_path("driving/c").read_text())
+    edit(raw["learning"])
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    ("edit", "rate"),
+    [
+        (lambda lrn: lrn.update(alpha=2.0), 2.0),
+        (lambda lrn: lrn.update(alpha=2.0, lr={"masked": 0.5}), 0.5),
+    ],
+)
+def test_masked_steps_at_alpha_unless_it_has_a_rate_of_its_own(tmp_path, edit, rate):
+    path = _scenario_file(tmp_path, edit)
+    result = parse("Steer clear of the cone.", "--scenario", path, *C_CORRECTION, "--json")
+    assert result.exit_code == 0, result.output
+    out = json.loads(result.stdout)
+    assert out["delta"]["masked"]["cone_distance"] == pytest.approx(rate * (1 + 1e-6) * 2.1)
+    assert out["delta"]["masked"]["lane_alignment"] == pytest.approx(rate * 1e-6 * -0.8)
+
+
+def test_no_context_reads_without_dphi_or_weights_and_its_reference_keeps_the_weights():
+    out = parse_json("Be careful.")
+    withheld = {tuple(w["methods"]): w for w in out["withheld"]}
+    assert set(withheld) == {("no-context",), ("no-context-reference",)}
+    assert withheld[("no-context",)]["dphi_shown"] is False
+    assert withheld[("no-context",)]["weights_shown"] is False
+    assert withheld[("no-context-reference",)]["weights_shown"] is True
+    # Without ΔΦ the mock cannot ground "Be careful." in the cone: it spreads thinly.
+    assert (
+        withheld[("no-context",)]["confidence"]["cone_distance"]
+        < out["confidence"]["cone_distance"]
+    )
+
+
+def test_silence_is_interpreted_as_nothing_attended():
+    out = parse_json("")
+    assert out["silent"] is True and out["trace"] == {"silent": True}
+    assert set(out["gate"].values()) == set(out["mu"].values()) == {0.0}
+    assert out["delta"]["phri"]["cone_distance"] == pytest.approx(1.05)
+    assert abs(out["delta"]["quicklap"]["cone_distance"]) < 1e-5
+    assert out["delta"]["masked"]["cone_distance"] == pytest.approx(2.1e-6)
+    table = parse("", "--scenario", "driving/c", *C_CORRECTION)
+    assert table.exit_code == 0 and "(silence)" in table.stdout
+    missing = parse("--scenario", "driving/c")
+    assert missing.exit_code == 1 and "'' for a silent correction" in missing.stderr

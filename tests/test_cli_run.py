@@ -4,6 +4,7 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 import yaml
 from typer.testing import CliRunner
@@ -86,7 +87,39 @@ def test_out_writes_result_and_trace_and_regret(tmp_path):
 
 
 def test_oracle_has_no_regret_against_itself():
-    assert run_json("driving/c", "--method", "oracle", "--regret")["regret"] == 0.0
+    out = run_json("driving/c", "--method", "oracle", "--regret")
+    assert out["regret"] == 0.0
+    assert out["replay"]["regret"] == 0.0 and out["replay"]["seed"] == out["seed"]
+    assert out["replay"]["return"] == out["replay"]["oracle_return"] > 0
+    assert out["sign_flips"] == [] and set(out["weight_errors"].values()) == {0.0}
+
+
+def test_replay_scores_the_final_weights_without_corrections(tmp_path):
+    short = _scenario_with(
+        tmp_path, lambda r: r["episode"].update(steps=120, windows=[[45, 55], [85, 95]])
+    )
+    out = run_json(short, "--method", "phri", "--replay-seeds", "2")
+    replay = out["replay"]
+    assert replay["regret"] == pytest.approx(replay["oracle_return"] - replay["return"])
+    assert replay["regret"] > 0  # pHRI's cone weight is still far below θ*'s
+    held = replay["held_out"]
+    assert len(held["seeds"]) == 2 and out["seed"] not in held["seeds"]
+    assert held["regret"] == pytest.approx(np.mean([s["regret"] for s in held["per_seed"]]))
+    # The weight errors are the signed terms of NMSE.
+    errors = np.array(list(out["weight_errors"].values()))
+    assert float(errors @ errors) == pytest.approx(out["nmse"], rel=1e-12)
+
+
+def test_an_empty_utterance_is_silence_not_the_scenarios_words():
+    out = run_json("driving/c", "--method", "quicklap", "--utterance", "")
+    assert out["utterance"] == ""
+    assert all(i["trace"] == {"silent": True} for i in out["interpretations"])
+    # Nothing attended: the prior keeps every weight where it was (steps of ~1e-6·ΔΦ).
+    initial = np.array(list(out["weights_initial"].values()))
+    final = np.array(list(out["final_weights"].values()))
+    assert np.abs(final - initial).max() < 1e-4
+    table = runner.invoke(app, ["run", "driving/c", "--utterance", ""])
+    assert table.exit_code == 0 and "utterance: (silence)" in table.stdout
 
 
 def test_render_png(tmp_path):

@@ -2,11 +2,9 @@
 
 import csv
 import json
-import os
 import signal
 import subprocess
 import sys
-import time
 from pathlib import Path
 
 import pytest
@@ -209,6 +207,31 @@ def test_utterance_file_and_seed_list(tmp_path):
     assert all(r["regret"] != "" for r in rows)
 
 
+# Runs `qlap compare` and SIGKILLs its whole process group the moment the Nth finished job's
+# rows are on disk, so the kill lands at the same point of the sweep every time.
+KILL_AFTER_JOBS = """
+import os, signal, sys
+from qlap_cli.cli import app
+from qlap_cli.sweep import execute
+
+real = execute.sweep
+limit = int(sys.argv[1])
+
+def sweep(*args, on_done=None, **kwargs):
+    finished = []
+
+    def done(job, rows):
+        finished.append(job)
+        if len(finished) == limit:
+            os.killpg(0, signal.SIGKILL)
+
+    return real(*args, on_done=done, **kwargs)
+
+execute.sweep = sweep
+app(["compare", *sys.argv[2:]])
+"""
+
+
 def test_killed_sweep_resumes_to_the_same_results(tmp_path):
     scenario = short_scenario(tmp_path, "cp", steps=120, windows=((20, 30), (50, 60), (80, 90)))
     args = [
@@ -218,31 +241,38 @@ def test_killed_sweep_resumes_to_the_same_results(tmp_path):
         "--utterances",
         "paper",
         "--seeds",
-        "2",
+        "1",
         "--workers",
         "2",
     ]
+    # pHRI runs once (its episode reported under the 6 utterances), the three language rules
+    # once per utterance: 1 + 3 · 6 = 19 episodes, 24 rows.
+    episodes, rows = 19, 24
     whole = tmp_path / "whole"
-    assert runner.invoke(app, ["compare", *args, "--out", str(whole)]).exit_code == 0
+    result = runner.invoke(app, ["compare", *args, "--out", str(whole)])
+    assert result.exit_code == 0 and f"{episodes} episodes run" in result.output
+    assert len(read_rows(whole)) == rows
 
     killed = tmp_path / "killed"
-    cmd = [sys.executable, "-m", "qlap_cli", "compare", *args, "--out", str(killed)]
-    proc = subprocess.Popen(
-        cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True
+    done_before_kill = 8
+    cmd = [sys.executable, "-c", KILL_AFTER_JOBS, str(done_before_kill), *args]
+    proc = subprocess.run(
+        [*cmd, "--out", str(killed)], capture_output=True, start_new_session=True, timeout=300
     )
-    deadline = time.time() + 120
-    while time.time() < deadline:
-        if (killed / "results.csv").exists() and len(read_rows(killed)) >= 12:
-            break
-        time.sleep(0.05)
-    os.killpg(proc.pid, signal.SIGKILL)
-    proc.wait()
+    assert proc.returncode == -signal.SIGKILL
     partial = read_rows(killed)
-    assert 12 <= len(partial) < 38
+    # Exactly the finished jobs' rows are on disk: one row for a language rule's episode,
+    # six for a pHRI episode.
+    jobs = {
+        (r["method"], r["utterance"] if r["method"] != "phri" else "", r["seed"]) for r in partial
+    }
+    assert len(jobs) == done_before_kill
+    assert len(partial) == sum(6 if method == "phri" else 1 for method, _, _ in jobs)
 
     resumed = runner.invoke(app, ["compare", *args, "--out", str(killed)])
     assert resumed.exit_code == 0, resumed.output
-    assert f"{len(partial) // 1}" and "already done" in resumed.output
+    ran = episodes - done_before_kill
+    assert f"{ran} episodes run, {done_before_kill} already done" in resumed.output
 
     def table(rows):
         keep = (
@@ -253,9 +283,126 @@ def test_killed_sweep_resumes_to_the_same_results(tmp_path):
             "status",
             "nmse",
             "nmse_after_1",
+            "replay_regret",
             "w_cone_distance",
             "w_puddle_distance",
         )
         return sorted(tuple(r[k] for k in keep) for r in rows)
 
     assert table(read_rows(killed)) == table(read_rows(whole))
+
+
+def test_set_adds_a_grid_axis_with_an_overrides_column(tmp_path):
+    words = tmp_path / "words.txt"
+    words.write_text("Be careful.\nSteer clear of the cone.\n")
+    out = tmp_path / "out"
+    args = [
+        "compare",
+        short_scenario(tmp_path),
+        "--methods",
+        "phri,quicklap",
+        "--utterances",
+        str(words),
+        "--set",
+        "learning.lr.phri=0.5,2",
+        "--out",
+        str(out),
+        "--workers",
+        "2",
+    ]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 0, result.output
+    # pHRI once per rate, QuickLAP once per rate and utterance.
+    assert "6 episodes run" in result.output
+    rows = read_rows(out)
+    assert len(rows) == 8
+    assert list(rows[0])[:5] == ["scenario", "method", "overrides", "utterance", "seed"]
+    by = {(r["method"], r["overrides"], r["utterance"]): r for r in rows}
+    slow = by[("phri", "learning.lr.phri=0.5", "Be careful.")]
+    fast = by[("phri", "learning.lr.phri=2", "Be careful.")]
+    # Δθ = lr·ΔΦ: from the same initial weights the rate-2 learner moves four times as far
+    # at the first correction (later corrections differ as the robot drives differently).
+    assert slow["fingerprint"] != fast["fingerprint"]
+    assert float(fast["w_cone_distance"]) > float(slow["w_cone_distance"])
+    # QuickLAP has no rate of its own: the phri axis leaves its numbers alone.
+    for u in ("Be careful.", "Steer clear of the cone."):
+        a = by[("quicklap", "learning.lr.phri=0.5", u)]
+        b = by[("quicklap", "learning.lr.phri=2", u)]
+        assert a["nmse"] == b["nmse"] and a["replay_regret"] == b["replay_regret"]
+    summary = json.loads((out / "summary.json").read_text())
+    assert summary["labels"] == [
+        "phri (learning.lr.phri=0.5)",
+        "phri (learning.lr.phri=2)",
+        "quicklap (learning.lr.phri=0.5)",
+        "quicklap (learning.lr.phri=2)",
+    ]
+    cells = {(c["method"], c["overrides"]): c for c in summary["by_scenario"]}
+    best = {(b["method"], b["metric"]): b for b in summary["best"] if b["scenario"] == "C-short"}
+    phri = [cells[("phri", o)] for o in ("learning.lr.phri=0.5", "learning.lr.phri=2")]
+    assert best[("phri", "nmse")]["overrides"] == min(phri, key=lambda c: c["nmse"])["overrides"]
+    assert best[("phri", "nmse")]["value"] == min(c["nmse"] for c in phri)
+    again = runner.invoke(app, args)
+    assert "0 episodes run, 6 already done" in again.output
+    assert "C-short" in runner.invoke(app, ["report", str(out)]).output
+
+
+def test_tune_runs_one_rule_at_each_value_beside_the_others_at_their_defaults(tmp_path):
+    out = tmp_path / "out"
+    result = runner.invoke(
+        app,
+        [
+            "compare",
+            short_scenario(tmp_path),
+            "--methods",
+            "phri,oracle",
+            "--tune",
+            "phri:learning.lr.phri=0.5,4",
+            "--tune-by",
+            "replay_regret",
+            "--out",
+            str(out),
+            "--workers",
+            "2",
+            "--json",
+        ],
+    )
+    assert result.exit_code == 0, result.output
+    summary = json.loads(result.stdout)
+    assert {(r["method"], r["overrides"]) for r in read_rows(out)} == {
+        ("phri", "learning.lr.phri=0.5"),
+        ("phri", "learning.lr.phri=4"),
+        ("oracle", ""),
+    }
+    tuned = {c["method"]: c for c in summary["tuned"]}
+    phri = [c for c in summary["by_scenario"] if c["method"] == "phri"]
+    assert tuned["phri"]["replay_regret"] == min(c["replay_regret"] for c in phri)
+    assert tuned["oracle"]["overrides"] == "" and tuned["oracle"]["replay_regret"] == 0.0
+    assert summary["tune_by"] == "replay_regret"
+    assert "Each rule at its best setting by replay_regret" in result.stderr
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--set", "learning.lr.phri"], "--set 'learning.lr.phri': expected KEY=V1,V2,..."),
+        (
+            ["--set", "learning.lr.phri=0.5,fast"],
+            "--set learning.lr.phri=fast: ",  # then the file and the loader's own words
+        ),
+        (["--set", "learning.nope=1"], "learning.nope: unknown key"),
+        (["--set", "episode.steps.long=1"], "episode.steps: is not a mapping"),
+        (["--set", "episode.windows=[[45,55],[430,440]]"], "episode.windows[1]: ends at step 440"),
+        (["--set", "simulation.planner.iterations=many"], "simulation.planner.iterations"),
+        (["--tune", "quicklap:learning.k=1,2"], "'quicklap' is not one of --methods (phri)"),
+        (["--tune", "learning.k=1,2"], "expected METHOD:KEY=V1,V2,..."),
+        (["--tune-by", "speed"], "--tune-by speed: choose one of nmse, replay_regret"),
+    ],
+)
+def test_bad_axes_are_one_line_before_anything_runs(tmp_path, flags, message):
+    out = tmp_path / "o"
+    result = runner.invoke(
+        app, ["compare", "driving/c", "--methods", "phri", *flags, "--out", str(out)]
+    )
+    assert result.exit_code == 1, result.output
+    assert message in result.stderr and result.stderr.count("\n") == 1
+    assert not (out / "results.csv").exists()

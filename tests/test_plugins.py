@@ -130,6 +130,7 @@ def test_misspelled_hook_fails_loudly(register_plugin):
 
 def test_unknown_names_list_the_choices():
     with pytest.raises(
-        PluginError, match="unknown updater 'fancy'; choose from language-only, language-only-reference, masked"
+        PluginError,
+        match="unknown updater 'fancy'; choose from language-only, language-only-reference, masked",
     ):
         plugins.updaters().get("fancy")

@@ -38,16 +38,6 @@ class Disc:
 
 
 @dataclass(frozen=True)
-class Area:
-    """A flat rectangular area on the table: centre (x, y) and full size (along x, along y)."""
-
-    x: float
-    y: float
-    size_x: float
-    size_y: float
-
-
-@dataclass(frozen=True)
 class Block:
     """A box on the table: centre (x, y) and half-sizes; its centre height is table + half_z."""
 
@@ -68,8 +58,8 @@ class Jitter:
 
 @dataclass(frozen=True)
 class Transport:
-    """The MPC-planned phase: carried-block centre height above the table, speed bound per
-    axis, and how close (xy) to Zone B's centre the block must come before placing."""
+    """The MPC-planned phase: carried-block centre height above the table, the bound on the
+    commanded speed, and how close (xy) to Zone B's centre the block must come before placing."""
 
     height: float = 0.11
     speed: float = 0.1
@@ -78,14 +68,17 @@ class Transport:
 
 @dataclass(frozen=True)
 class FeatureScales:
-    """Distances over which each feature rises from about 0 to 1 (metres, or radians)."""
+    """Distances over which each feature rises from about 0 to 1 (metres, or radians), and
+    the table-plane speed (m/s) at which ``velocity`` reaches 1: above the commanded speed's
+    bound (the transport speed), so the feature never saturates."""
 
     green_radius: float = 0.15
     zone_c_radius: float = 0.14
-    collision_margin: float = 0.05
+    collision_margin: float = 0.08
     joint_margin: float = 0.8
     target_range: float = 0.4
     height_tolerance: float = 0.1
+    velocity_cap: float = 0.15
 
 
 @dataclass(frozen=True)
@@ -114,10 +107,9 @@ class TaskConfig:
     control_freq: int = 20
     zone_a: Disc = field(default_factory=lambda: Disc(-0.2, 0.0, 0.05))
     zone_b: Disc = field(default_factory=lambda: Disc(0.12, 0.0, 0.06))
-    zone_c: Disc = field(default_factory=lambda: Disc(-0.02, -0.14, 0.06))
-    blue_area: Area = field(default_factory=lambda: Area(-0.04, 0.11, 0.16, 0.1))
+    zone_c: Disc = field(default_factory=lambda: Disc(-0.02, 0.14, 0.06))
     red_block: Block = field(default_factory=lambda: Block(-0.2, 0.0, 0.02, 0.02, 0.02))
-    green_block: Block = field(default_factory=lambda: Block(-0.04, -0.015, 0.025, 0.025, 0.03))
+    green_block: Block = field(default_factory=lambda: Block(-0.04, -0.03, 0.025, 0.025, 0.03))
     jitter: Jitter = field(default_factory=Jitter)
     transport: Transport = field(default_factory=Transport)
     features: FeatureScales = field(default_factory=FeatureScales)
@@ -135,6 +127,12 @@ SIM_KEYS = tuple(f.name for f in fields(TaskConfig))
 def parse_task(raw: Any, feature_names: Sequence[str], error: ErrorFactory) -> TaskConfig:
     """Validate the ``simulation:`` mapping; ``error(field, message)`` builds the exception."""
     p = _Parser(error)
+    if isinstance(raw, Mapping) and "blue_area" in raw:
+        raise error(
+            "simulation.blue_area",
+            "is gone: Zone C is the paper's blue region (docs/robosuite.md); drop this key "
+            "and place the region with simulation.zone_c",
+        )
     sim = p.mapping(raw, "simulation", SIM_KEYS)
     for i, name in enumerate(feature_names):
         if name not in FEATURES:
@@ -159,7 +157,6 @@ def parse_task(raw: Any, feature_names: Sequence[str], error: ErrorFactory) -> T
         zone_a=zone_a,
         zone_b=p.disc(sim.get("zone_b"), "simulation.zone_b", d.zone_b),
         zone_c=p.disc(sim.get("zone_c"), "simulation.zone_c", d.zone_c),
-        blue_area=p.area(sim.get("blue_area"), "simulation.blue_area", d.blue_area),
         red_block=red,
         green_block=p.block(sim.get("green_block"), "simulation.green_block", d.green_block),
         jitter=p.dataclass(sim.get("jitter"), "simulation.jitter", d.jitter, minimum=0.0),
@@ -173,6 +170,13 @@ def parse_task(raw: Any, feature_names: Sequence[str], error: ErrorFactory) -> T
             "simulation.ee_model.damping",
             "must be in (0, 1]: the share of the "
             f"velocity error closed per step, not {cfg.ee_model.damping}",
+        )
+    if cfg.features.velocity_cap <= cfg.transport.speed:
+        raise error(
+            "simulation.features.velocity_cap",
+            f"is {cfg.features.velocity_cap}, but the MPC may command "
+            f"{cfg.transport.speed} m/s (simulation.transport.speed), where velocity would "
+            "saturate at 1; raise it above that",
         )
     if red.half_x > 0.04 or red.half_y > 0.04:
         raise error(
@@ -221,19 +225,6 @@ class _Parser(FieldReader):
         raw = self.mapping(raw, where, ("center", "radius"))
         x, y = self.point(raw, default, where)
         return Disc(x, y, self.number(raw.get("radius", default.radius), f"{where}.radius"))
-
-    def area(self, raw: Any, where: str, default: Area) -> Area:
-        if raw is None:
-            return default
-        raw = self.mapping(raw, where, ("center", "size"))
-        x, y = self.point(raw, default, where)
-        size = raw.get("size", [default.size_x, default.size_y])
-        if not isinstance(size, list) or len(size) != 2:
-            raise self.error(
-                f"{where}.size", f"must be two numbers [along x, along y], not {size!r}"
-            )
-        sx, sy = (self.number(s, f"{where}.size[{i}]") for i, s in enumerate(size))
-        return Area(x, y, sx, sy)
 
     def block(self, raw: Any, where: str, default: Block) -> Block:
         if raw is None:

@@ -104,7 +104,6 @@ class RobosuiteDomain:
             self.feature_names,
             layout,
             self.task.features,
-            speed_limit=self.task.transport.speed,
             joint_limits=self.env.joint_limits,
         )
 

@@ -40,14 +40,13 @@ COLOURS = {
     "green": (0.1, 0.7, 0.2, 1.0),
     "zone_a": (0.95, 0.5, 0.5, 0.5),
     "zone_b": (0.3, 0.75, 0.3, 0.5),
-    "zone_c": (0.95, 0.6, 0.1, 0.5),
-    "blue_area": (0.3, 0.5, 0.95, 0.4),
+    "zone_c": (0.3, 0.5, 0.95, 0.5),  # the paper's blue region
 }
 
 
 class QlapTwoBlockPickPlace(ManipulationEnv):
-    """A Panda, a red block in Zone A to carry to Zone B, a fixed green block on the way, a
-    keep-out Zone C and a blue area of indifference. Zones are visual only (no collisions).
+    """A Panda, a red block in Zone A to carry to Zone B, a fixed green block on the way and
+    Zone C (the paper's blue region) beside the detour. Zones are visual only (no collisions).
 
     Set :attr:`layout` before :meth:`reset`; the green block and the red block are moved to it.
     """
@@ -99,23 +98,14 @@ class QlapTwoBlockPickPlace(ManipulationEnv):
             )
             for name, disc in (("zone_a", t.zone_a), ("zone_b", t.zone_b), ("zone_c", t.zone_c))
         ]  # fmt: skip
-        a = t.blue_area
-        blue = BoxObject(
-            "blue_area", size=[a.size_x / 2, a.size_y / 2, ZONE_THICKNESS],
-            rgba=COLOURS["blue_area"], joints=None, obj_type="visual",
-        )  # fmt: skip
         z = TABLE_TOP + ZONE_THICKNESS
-        for obj, (x, y) in zip(
-            [*zones, blue],
-            [(d.x, d.y) for d in (t.zone_a, t.zone_b, t.zone_c)] + [(a.x, a.y)],
-            strict=True,
-        ):
-            obj.get_obj().set("pos", f"{x} {y} {z}")
+        for obj, d in zip(zones, (t.zone_a, t.zone_b, t.zone_c), strict=True):
+            obj.get_obj().set("pos", f"{d.x} {d.y} {z}")
         self.green.get_obj().set("pos", " ".join(map(str, lay.green)))
         self.model = ManipulationTask(
             mujoco_arena=arena,
             mujoco_robots=[r.robot_model for r in self.robots],
-            mujoco_objects=[self.red, self.green, *zones, blue],
+            mujoco_objects=[self.red, self.green, *zones],
         )
 
     def _setup_references(self) -> None:

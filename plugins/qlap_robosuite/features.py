@@ -29,7 +29,6 @@ class Layout:
     zone_a: np.ndarray  # (3,) x, y, radius
     zone_b: np.ndarray
     zone_c: np.ndarray
-    blue_area: np.ndarray  # (4,) x, y, size_x, size_y
     carry_z: float  # nominal carried-block centre height (world z)
 
     @classmethod
@@ -39,7 +38,6 @@ class Layout:
         red, green = cfg.red_block, cfg.green_block
         dr = rng.uniform(-1, 1, 2) * cfg.jitter.red_block
         dg = rng.uniform(-1, 1, 2) * cfg.jitter.green_block
-        a = cfg.blue_area
         return cls(
             red_start=np.array([red.x + dr[0], red.y + dr[1], TABLE_TOP + red.half_z]),
             block_half=np.array([red.half_x, red.half_y, red.half_z]),
@@ -48,7 +46,6 @@ class Layout:
             zone_a=_disc(cfg.zone_a),
             zone_b=_disc(cfg.zone_b),
             zone_c=_disc(cfg.zone_c),
-            blue_area=np.array([a.x, a.y, a.size_x, a.size_y]),
             carry_z=TABLE_TOP + cfg.transport.height,
         )
 
@@ -72,14 +69,13 @@ class FeatureModel:
         layout: Layout,
         scales: FeatureScales,
         *,
-        speed_limit: float,
         joint_limits: np.ndarray,
     ) -> None:
         self.names = tuple(names)
         self.order = np.array([FEATURES.index(n) for n in self.names])
         self.layout = layout
         self.scales = scales
-        self.speed_limit = speed_limit
+        self.speed_limit = scales.velocity_cap
         self.lo = np.asarray(joint_limits, dtype=float)[:, 0]
         self.hi = np.asarray(joint_limits, dtype=float)[:, 1]
 
@@ -133,11 +129,14 @@ class FeatureModel:
         dgap = np.where(table_nearer[:, None], np.array([0.0, 0.0, 1.0]), dgreen)
         grads[COLLISION] = (slope / sc.collision_margin)[:, None] * dgap
 
-        # Speed of the end effector, linear up to the transport speed bound.
-        speed = np.sqrt((V * V).sum(1) + EPS * EPS) - EPS
+        # Speed of the end effector across the table (climbing is height and collision
+        # safety's business), linear up to the velocity cap, above what the command bound
+        # allows, so the feature never saturates.
+        planar = V * [1.0, 1.0, 0.0]
+        speed = np.sqrt((planar * planar).sum(1) + EPS * EPS) - EPS
         phi[:, VELOCITY] = np.minimum(speed / self.speed_limit, 1.0)
         below = (speed < self.speed_limit) / (self.speed_limit * (speed + EPS))
-        grads[VELOCITY] = below[:, None] * V
+        grads[VELOCITY] = below[:, None] * planar
 
         # Joint safety: the smallest joint's distance to its nearest limit.
         to_lo, to_hi = Q - self.lo, self.hi - Q

@@ -9,8 +9,8 @@ The model is linear, so over a horizon of ``H`` steps the predicted positions an
 are ``P = p0 + cp v0 + Mp U`` and ``V = cv v0 + Mv U`` with fixed (H × H) matrices: the
 objective Σ_t θ·φ(x_t) and its gradient (``Mpᵀ ∂R/∂P + Mvᵀ ∂R/∂V``) take a few array
 operations per evaluation, with no loop over states or obstacles. A spectral projected
-gradient ascent maximises it within the speed bound, warm-started from the previous plan
-shifted by one step. (scipy's L-BFGS-B does as well per iteration, but its BLAS threads made
+gradient ascent maximises it with every command's speed within the bound, warm-started from
+the previous plan shifted by one step. (scipy's L-BFGS-B does as well per iteration, but its BLAS threads made
 it ten times slower whenever the two cores were shared.)
 """
 
@@ -91,23 +91,36 @@ class Planner:
         return ascend(objective, x0, self.speed, self.iterations).reshape(H, 3)
 
 
+def limit_speeds(z: np.ndarray, bound: float) -> np.ndarray:
+    """Each 3-D command of the flattened plan ``z`` scaled down to speed ``bound`` at most.
+
+    A bound on the speed, not on each axis: a per-axis box would let diagonal motion run √2
+    times faster, and a velocity reward would then bend every path towards the diagonals.
+    """
+    U = z.reshape(-1, 3)
+    speed = np.sqrt((U * U).sum(1))
+    scale = np.minimum(1.0, bound / np.maximum(speed, 1e-12))
+    return (U * scale[:, None]).ravel()
+
+
 def ascend(
     objective: Callable[[np.ndarray], tuple[float, np.ndarray]],
     x0: np.ndarray,
     bound: float,
     iterations: int,
 ) -> np.ndarray:
-    """Maximise ``objective`` (value, gradient) over the box ±``bound`` from ``x0``.
+    """Maximise ``objective`` (value, gradient) over plans whose commands have speed at most
+    ``bound``, from ``x0``.
 
     Spectral projected gradient: Barzilai-Borwein step lengths with an Armijo backtrack along
     the projected direction. Deterministic, at most ``iterations`` gradient steps.
     """
-    x = np.clip(x0, -bound, bound)
+    x = limit_speeds(x0, bound)
     f, g = objective(x)
     step = bound / max(float(np.abs(g).max()), 1e-12)
     for _ in range(iterations):
         while True:
-            trial = np.clip(x + step * g, -bound, bound)
+            trial = limit_speeds(x + step * g, bound)
             move = trial - x
             if not move.any():
                 return x

@@ -71,13 +71,10 @@ def _table(ax, lay: Layout) -> None:
     from matplotlib.patches import Circle, Rectangle
 
     ax.set_facecolor("#efe6d8")  # the table top
-    a = lay.blue_area
-    ax.add_patch(Rectangle((a[0] - a[2] / 2, a[1] - a[3] / 2), a[2], a[3], color="#5c8df0",
-                           alpha=0.35, label="blue area (indifferent)"))  # fmt: skip
     for zone, colour, label, hatch in (
         (lay.zone_a, "#ef9a9a", "Zone A (start)", None),
         (lay.zone_b, "#81c784", "Zone B (target)", None),
-        (lay.zone_c, "#ffb74d", "Zone C (keep out)", "//"),
+        (lay.zone_c, "#5c8df0", "Zone C (the blue region)", "//"),
     ):
         ax.add_patch(Circle(zone[:2], zone[2], color=colour, alpha=0.55, label=label,
                             hatch=hatch))  # fmt: skip

@@ -5,9 +5,10 @@ domain: robosuite
 environment: >-
   A Franka Panda arm on a table picks a red block up in Zone A and carries it to the target,
   Zone B, straight ahead of it. A fixed green block stands on the straight path between the
-  two zones. Zone C, to the right of the green block, is a keep-out area. The blue area, to
-  the left of the green block, is safe to pass through but makes the path longer. Left and
-  right are from the robot's point of view, looking across the table from its base.
+  two zones, a little to its right. Zone C, the blue region to the left of the green block,
+  is an area to keep out of; going round the green block on the left leads towards it and
+  makes the path longer. Left and right are from the robot's point of view, looking across
+  the table from its base.
 seed: 674346514
 utterance: "Avoid the obstacle."
 utterances:
@@ -23,11 +24,11 @@ features:
     words: [green block, green cube, green box, green one, green]
     hazard: true
   - name: velocity
-    description: "End-effector speed: 0 at rest, 1 at the transport speed limit. Higher = faster."
+    description: "End-effector speed across the table: 0 at rest, rising linearly to 1 at 0.15 m/s (the arm may be commanded at most 0.1 m/s, so about 0.67 at full speed). Higher = faster."
     words: [speed, fast, faster, slow, slower, slow down, speed up, hurry, quick, quickly, velocity, pace]
     hazard: false
   - name: collision_safety
-    description: "Collision margin of the carried block from the table top and the green block, measured in 3-D: 1 with at least 5 cm of gap, 0 in contact. Higher = more cautious."
+    description: "Collision margin of the carried block from the table top and the green block, measured in 3-D: 1 with at least 8 cm of gap, 0 in contact. Higher = more cautious."
     words: [collision, collisions, contact, table, tabletop, table top, surface, knock]
     hazard: false
   - name: joint_safety
@@ -39,21 +40,21 @@ features:
     words: [zone b, target, target zone, goal, destination, drop off, red block, deliver]
     hazard: false
   - name: zone_c_clearance
-    description: "Clearance of the carried block from the keep-out Zone C in the table plane: about 0 at its centre, 1 once 14 cm from its centre. Higher = farther from Zone C."
-    words: [zone c, keep out zone, keep out area, keep out, orange zone, orange area, no go zone, restricted area, forbidden zone]
+    description: "Clearance of the carried block from Zone C, the blue region, in the table plane: about 0 at its centre, 1 once 14 cm from its centre. Higher = farther from Zone C."
+    words: [zone c, blue region, blue area, blue zone, keep out zone, keep out area, keep out, no go zone, restricted area, forbidden zone]
     hazard: true
   - name: height_maintain
     description: "Adherence to the nominal transport height (the block 11 cm above the table): 1 at it, falling quadratically to 0 at 10 cm above or below."
     words: [height, altitude, elevation, high, higher, low, lower, level]
     hazard: false
 weights:
-  # The untaught robot was tuned for the empty table: get the block to Zone B (25) at a steady
-  # height (2), keep joints and table contact safe, and give the green block only a token
-  # weight (1). With that weight its MPC skims the green block's corner (centre distance
-  # about 4 cm, green_clearance near 0.2), which is what the simulated human corrects. The
-  # other weights already match the human's, so what the corrections must teach is
-  # green_clearance up and height_maintain down, without unlearning goal progress.
-  initial: {green_clearance: 1.0, velocity: 1.0, collision_safety: 2.0, joint_safety: 1.0, block_to_target_zone: 25.0, zone_c_clearance: 2.0, height_maintain: 2.0}
+  # The untaught robot was tuned for an empty table: get the block to Zone B (25) at a steady
+  # height (2) and briskly (2), with token weights (1) on the obstacles and on care near
+  # them. Five of the seven weights differ from the human's, so the corrections have to teach
+  # more than one thing: the green block (1 -> 10), Zone C (1 -> 2), care (1 -> 2), less haste
+  # (2 -> 1) and no height preference (2 -> 0). Its MPC carries the block straight over the
+  # green block's corner (about 3 cm of gap), which is what the simulated human corrects.
+  initial: {green_clearance: 1.0, velocity: 2.0, collision_safety: 1.0, joint_safety: 1.0, block_to_target_zone: 25.0, zone_c_clearance: 1.0, height_maintain: 2.0}
   # The paper's oracle weights (appendix, Robosuite Pick-and-Place Experiment Details).
   ground_truth: {green_clearance: 10.0, velocity: 1.0, collision_safety: 2.0, joint_safety: 1.0, block_to_target_zone: 25.0, zone_c_clearance: 2.0, height_maintain: 0.0}
 learning:
@@ -63,15 +64,17 @@ learning:
   eps_var: 1.0e-3
   p: 2.0
   cap: 5.0
-  lr: {phri: 1.0, masked: 1.0}
+  # No per-rule rates: pHRI and masked step at alpha, as the paper's equations do.
 episode:
   # One step is one 20 Hz control step. Step 1 is the first step of transport (reset runs
-  # approach, grasp and lift); transport takes about 60-70 steps, then place and release
-  # finish within the remaining steps (by step ~135 even for the oracle, whose detour is
-  # longest and who carries the block highest). The four corrections are nudges of 0.3 s
-  # (6 steps), all while the arm approaches and passes the green block (steps 8-43).
+  # approach, grasp and lift); transport takes 65-80 steps, then place and release finish
+  # within the remaining steps. Each correction lasts 10 steps (0.5 s), the MPC's horizon:
+  # one correction is one of the human's plans carried out. The four follow each other with
+  # only their update steps between them from step 3 (once the arm is moving) to step 45,
+  # the stretch in which the arm approaches and passes the green block; after it the robot
+  # and the human both head straight for Zone B.
   steps: 160
-  windows: [[8, 13], [18, 23], [28, 33], [38, 43]]
+  windows: [[3, 12], [14, 23], [25, 34], [36, 45]]
 llm:
   backend: mock
 simulation:
@@ -80,14 +83,15 @@ simulation:
   control_freq: 20
   zone_a: {center: [-0.2, 0.0], radius: 0.05}
   zone_b: {center: [0.12, 0.0], radius: 0.06}
-  zone_c: {center: [-0.02, -0.14], radius: 0.06}
-  blue_area: {center: [-0.04, 0.11], size: [0.16, 0.1]}
+  zone_c: {center: [-0.02, 0.14], radius: 0.06}
   red_block: {half_size: [0.02, 0.02, 0.02]}
-  # Slightly right of the straight path, so going around on the left (the blue side) is the
-  # natural detour and the green block's pull never balances exactly.
-  green_block: {center: [-0.04, -0.015], half_size: [0.025, 0.025, 0.03]}
+  # Zone C is the paper's blue region: on the left, where the detour round the green block
+  # goes, so a correction that clears the green block pays for it in Zone C clearance.
+  # The green block sits 3 cm right of the straight path, so going round on the left is the
+  # shorter way and the untaught robot passes over its left edge.
+  green_block: {center: [-0.04, -0.03], half_size: [0.025, 0.025, 0.03]}
   jitter: {red_block: 0.01, green_block: 0.005}
   transport: {height: 0.11, speed: 0.1, arrive_tolerance: 0.015}
-  features: {green_radius: 0.15, zone_c_radius: 0.14, collision_margin: 0.05, joint_margin: 0.8, target_range: 0.4, height_tolerance: 0.1}
+  features: {green_radius: 0.15, zone_c_radius: 0.14, collision_margin: 0.08, joint_margin: 0.8, target_range: 0.4, height_tolerance: 0.1, velocity_cap: 0.15}
   mpc: {horizon: 10, iterations: 30}
   ee_model: {damping: 0.55, gain: 0.255}

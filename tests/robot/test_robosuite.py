@@ -63,10 +63,18 @@ def test_collision_safety_is_zero_in_contact_and_one_with_room(model):
     lay = model.layout
     resting = np.r_[lay.zone_b[:2], TABLE_TOP + lay.block_half[2]]
     assert phi(model, resting)["collision_safety"] == pytest.approx(0.0, abs=1e-6)
-    assert phi(model, resting + [0, 0, 0.06])["collision_safety"] == pytest.approx(1.0)
-    # 2 cm above the green block's top: closer to it than to the table, so partly safe.
+    margin = model.scales.collision_margin
+    assert phi(model, resting + [0, 0, margin + 0.001])["collision_safety"] == pytest.approx(1.0)
+    # 2 cm above the green block's top: closer to it than to the table; S(0.02 / 0.08).
     just_above = np.r_[lay.green[:2], lay.green[2] + lay.green_half[2] + lay.block_half[2] + 0.02]
-    assert 0.2 < phi(model, just_above)["collision_safety"] < 0.8
+    x = 0.02 / margin  # (the gap's smoothing at zero takes 0.1 mm off it: 2e-3 below)
+    assert phi(model, just_above)["collision_safety"] == pytest.approx(
+        3 * x**2 - 2 * x**3, abs=2e-3
+    )
+    # The margin is one the arm can approach over open table too: carried 2 cm below the
+    # transport height, the block's 7 cm of gap to the table is inside it.
+    carried = np.r_[lay.zone_b[:2], lay.carry_z - 0.02]
+    assert phi(model, carried)["collision_safety"] < 1.0
 
 
 def test_speed_goal_height_and_joint_margins(model):
@@ -80,7 +88,12 @@ def test_speed_goal_height_and_joint_margins(model):
     far = at_b - [model.scales.target_range, 0.0, model.scales.height_tolerance]
     assert phi(model, far)["block_to_target_zone"] == pytest.approx(0.0, abs=1e-3)
     assert phi(model, far)["height_maintain"] == pytest.approx(0.0)
-    assert phi(model, at_b, vel=(0.0, 0.05, 0.0))["velocity"] == pytest.approx(0.5, abs=1e-3)
+    # Speed across the table over the velocity cap (0.15 m/s, above the 0.1 m/s the MPC may
+    # command, so the feature never saturates in transport); climbing is not speed.
+    cap = model.scales.velocity_cap
+    assert phi(model, at_b, vel=(0.0, 0.05, 0.0))["velocity"] == pytest.approx(0.05 / cap, abs=1e-3)
+    assert phi(model, at_b, vel=(0.06, 0.08, 0.0))["velocity"] == pytest.approx(0.1 / cap, abs=1e-3)
+    assert phi(model, at_b, vel=(0.0, 0.0, 0.1))["velocity"] == pytest.approx(0.0, abs=1e-3)
     assert phi(model, at_b, vel=(0.2, 0.2, 0.0))["velocity"] == pytest.approx(1.0)
     at_limit = model.lo + 0.5 * (model.hi - model.lo)
     at_limit[3] = model.hi[3]
@@ -117,7 +130,10 @@ def test_reset_has_lifted_the_block_and_the_ee_model_tracks_robosuite(domain, st
     # The damped second-order model the MPC plans with stays within a centimetre of the arm.
     assert np.linalg.norm(world.ego.p - ego.p) < 0.01
     assert np.abs(world.ego.q - ego.q).max() < 0.1  # radians; OSC lets the wrist drift a little
-    assert np.linalg.norm(domain.features(world) - domain.features(domain.with_ego(world, ego)))
+    # ... so the counterfactual robot's features (what ΔΦ subtracts) stay within 0.06 of the
+    # real arm's, each on its [0, 1] scale (velocity and joint_safety differ most, ~0.04).
+    modelled = domain.features(domain.with_ego(world, ego))
+    assert np.abs(domain.features(world) - modelled).max() < 0.06
     assert world.phase == "transport"
     # Stepping an older world restores its simulator state first.
     first = domain.step(start, command)
@@ -149,18 +165,18 @@ def test_phases_lift_carry_and_place_the_block_without_corrections(domain, scn):
 
 
 def test_a_short_episode_with_one_correction(domain, scn, tmp_path):
-    short = replace(scn, episode=EpisodeSpec(steps=16, windows=((8, 13),)))
+    short = replace(scn, episode=EpisodeSpec(steps=26, windows=((14, 23),)))
     upd = assemble.updater("quicklap")
     lm = assemble.backend(short, "mock")
     result = runner.run(short, domain, upd, lm, utterance="Avoid the obstacle.", seed=SEED)
     ep = result.episode
     names = list(short.feature_names)
     green = names.index("green_clearance")
-    assert ep.update_steps == [14]
+    assert ep.update_steps == [24]
     assert ep.dphi[0][green] > 0  # the human steered away from the green block
-    assert [r["in_window"] for r in ep.records].count(True) == 6
+    assert [r["in_window"] for r in ep.records].count(True) == 10
     assert all(r["phase"] == "transport" for r in ep.records)
-    assert len(ep.human_segments[0]) == len(ep.robot_segments[0]) == 6
+    assert len(ep.human_segments[0]) == len(ep.robot_segments[0]) == 10
     delta = result.final_weights - short.initial_weights
     assert delta[green] > ep.dphi[0][green]  # the words add to what the nudge showed
     assert np.abs(np.delete(delta, green)).max() < 1e-3
@@ -169,3 +185,19 @@ def test_a_short_episode_with_one_correction(domain, scn, tmp_path):
     png = tmp_path / "episode.png"
     domain.render(result, png)
     assert png.stat().st_size > 10_000
+
+
+def test_every_feature_moves_in_some_correction_of_a_phri_run(domain, scn):
+    # The task tests the method, not the layout: no feature is inert. Each feature's ΔΦ is
+    # clearly non-zero (above 0.005 on a sum over 10 steps) in at least one correction, and
+    # the detour round the green block is paid for in Zone C clearance.
+    result = runner.run(scn, domain, assemble.updater("phri"), None)
+    dphi = np.array(result.episode.dphi)
+    assert dphi.shape == (4, 7)
+    moved = np.abs(dphi).max(axis=0)
+    assert dict(zip(scn.feature_names, moved > 0.005, strict=True)) == dict.fromkeys(
+        scn.feature_names, True
+    )
+    names = list(scn.feature_names)
+    assert dphi[:, names.index("green_clearance")].max() > 0.5
+    assert dphi[:, names.index("zone_c_clearance")].min() < -0.3

@@ -38,7 +38,12 @@ def test_the_shipped_scenario_is_valid_and_uses_the_defaults():
         ({"transport": {"height": 0.05}}, "simulation.transport.height", "raise it to"),
         ({"ee_model": {"damping": 1.5}}, "simulation.ee_model.damping", "(0, 1]"),
         ({"red_block": {"half_size": [0.05, 0.02, 0.02]}}, "simulation.red_block", "gripper"),
-        ({"blue_area": {"size": [0.1]}}, "simulation.blue_area.size", "two numbers"),
+        ({"blue_area": {"size": [0.1]}}, "simulation.blue_area", "Zone C is the paper's blue"),
+        (
+            {"features": {"velocity_cap": 0.1}},
+            "simulation.features.velocity_cap",
+            "would saturate at 1",
+        ),
         ({"wind": 3}, "simulation.wind", "unknown key"),
     ],
 )

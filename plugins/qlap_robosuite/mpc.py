@@ -10,8 +10,8 @@ are ``P = p0 + cp v0 + Mp U`` and ``V = cv v0 + Mv U`` with fixed (H × H) matri
 objective Σ_t θ·φ(x_t) and its gradient (``Mpᵀ ∂R/∂P + Mvᵀ ∂R/∂V``) take a few array
 operations per evaluation, with no loop over states or obstacles. A spectral projected
 gradient ascent maximises it with every command's speed within the bound, warm-started from
-the previous plan shifted by one step. (scipy's L-BFGS-B does as well per iteration, but its BLAS threads made
-it ten times slower whenever the two cores were shared.)
+the previous plan shifted by one step. (scipy's L-BFGS-B does as well per iteration, but its
+BLAS threads made it ten times slower whenever the two cores were shared.)
 """
 
 from __future__ import annotations

@@ -35,8 +35,10 @@ def _grouped_bars(
     width = 0.8 / max(len(methods), 1)
     x = np.arange(len(groups))
     for i, method in enumerate(methods):
-        means = [cells.get((g, method), (np.nan, np.nan))[0] for g in groups]
-        sems = [cells.get((g, method), (np.nan, np.nan))[1] for g in groups]
+        # Missing cells and measures (None) are gaps.
+        pairs = [cells.get((g, method)) or (None, None) for g in groups]
+        means = [np.nan if m is None else m for m, _ in pairs]
+        sems = [np.nan if e is None else e for _, e in pairs]
         ax.bar(
             x + (i - (len(methods) - 1) / 2) * width,
             means,
@@ -112,7 +114,7 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
         methods,
         cells,
         "Replay regret by scenario (mean ± SEM across utterances)",
-        "θ*-return lost in a correction-free replay (lower is better)",
+        "θ*-return lost in replay (lower is better)",
     )
     ax.axhline(0.0, color="black", linewidth=0.8)
     paths.append(_save(fig, out_dir / FIGURES[3], plt))

@@ -13,7 +13,7 @@ from qlap_cli.sweep.results import RESULTS, read_results
 
 
 def _cell(entry: dict[str, Any] | None, metric: str = "nmse", sem: str = "sem") -> str:
-    if entry is None or not math.isfinite(entry.get(metric, math.nan)):
+    if entry is None or entry.get(metric) is None or not math.isfinite(entry[metric]):
         return "—"
     digits = 4 if metric == "nmse" else 2
     return f"{entry[metric]:.{digits}f} ± {entry[sem]:.{digits}f}"
@@ -79,7 +79,7 @@ def _print_tuned(data: dict[str, Any], console) -> None:
             row.append(
                 "—"
                 if c is None
-                else f"{c['nmse']:.4f} · {c['replay_regret']:.2f}\n"
+                else f"{_cell(c)} · {_cell(c, 'replay_regret', 'replay_regret_sem')}\n"
                 + escape(c["overrides"] or "defaults")
             )
         table.add_row(name, *row)

@@ -87,14 +87,19 @@ def by_scenario(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 **_describe(method, overrides),
                 "nmse": nmse,
                 "sem": sem,
-                "replay_regret": regret,
-                "replay_regret_sem": regret_sem,
-                "sign_flips": float(np.mean(flips)) if flips else math.nan,
+                # None where rows predate the measure (JSON has no NaN).
+                "replay_regret": _finite(regret),
+                "replay_regret_sem": _finite(regret_sem),
+                "sign_flips": float(np.mean(flips)) if flips else None,
                 "utterances": len({r["utterance"] for r in mine}),
                 "episodes": len(mine),
             }
         )
     return out
+
+
+def _finite(value: float) -> float | None:
+    return value if math.isfinite(value) else None
 
 
 def by_utterance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -150,7 +155,8 @@ def best_settings(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                     out.append(_best(scenario, method, metric, pick["overrides"], pick[metric]))
             per_setting: dict[str, list[float]] = defaultdict(list)
             for c in mine:
-                per_setting[c["overrides"]].append(c[metric])
+                if c[metric] is not None:
+                    per_setting[c["overrides"]].append(c[metric])
             overall = [
                 {"overrides": o, metric: float(np.mean(v))}
                 for o, v in per_setting.items()
@@ -163,7 +169,7 @@ def best_settings(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _lowest(cells: Sequence[dict[str, Any]], metric: str) -> dict[str, Any] | None:
-    finite = [c for c in cells if math.isfinite(c[metric])]
+    finite = [c for c in cells if c[metric] is not None and math.isfinite(c[metric])]
     return min(finite, key=lambda c: c[metric]) if finite else None
 
 

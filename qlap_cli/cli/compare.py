@@ -66,7 +66,12 @@ def compare_command(
     out: Annotated[
         str, typer.Option("--out", help="Directory for results.csv, summary.json and figures.")
     ] = "qlap-results",
-    regret: Annotated[bool, typer.Option("--regret", help="Also compute regret.")] = False,
+    regret: Annotated[
+        bool,
+        typer.Option(
+            "--regret", help="Also run the oracle's episodes and report the in-episode regret."
+        ),
+    ] = False,
     replay_seeds: ReplaySeedsOpt = 0,
     set_: Annotated[
         list[str] | None,

@@ -54,7 +54,10 @@ def run_command(
         str | None, typer.Option("--render", help="Draw the episode to a .png (or .gif).")
     ] = None,
     regret: Annotated[
-        bool, typer.Option("--regret", help="Also run the oracle episode and report regret.")
+        bool,
+        typer.Option(
+            "--regret", help="Also run the oracle's episode and report the in-episode regret."
+        ),
     ] = False,
     replay_seeds: ReplaySeedsOpt = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,

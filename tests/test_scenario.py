@@ -124,7 +124,22 @@ def test_scenarios_command_lists_the_builtins():
         "driving/cpc3",
         "driving/cpc4",
         "robosuite/two_block",
+        "robosuite/two_block_long",
+        "robosuite/two_block_uniform",
     ]
     assert listed["driving/cpc3"]["domain"] == "driving"
     assert "car_distance" in listed["driving/cpc3"]["features"]
     assert listed["robosuite/two_block"]["utterances"][0] == "Avoid the obstacle."
+
+
+def test_overrides_set_dotted_keys_on_the_yaml_before_validation():
+    from qlap_cli.scenario import apply_overrides
+
+    raw = {"learning": {"alpha": 1.0}, "episode": {"steps": 10}}
+    out = apply_overrides(raw, [("learning.lr.phri", 2), ("episode.steps", 20)])
+    assert out == {"learning": {"alpha": 1.0, "lr": {"phri": 2}}, "episode": {"steps": 20}}
+    assert raw == {"learning": {"alpha": 1.0}, "episode": {"steps": 10}}  # a copy
+    with pytest.raises(ScenarioError, match="episode.steps: is not a mapping"):
+        apply_overrides(raw, [("episode.steps.long", 1)])
+    with pytest.raises(ScenarioError, match="not a dotted scenario key"):
+        apply_overrides(raw, [("learning..k", 1)])

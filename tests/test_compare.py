@@ -194,6 +194,8 @@ def test_utterance_file_and_seed_list(tmp_path):
             "--workers",
             "1",
             "--regret",
+            "--replay-seeds",
+            "1",
         ],
     )
     assert result.exit_code == 0, result.output
@@ -205,6 +207,9 @@ def test_utterance_file_and_seed_list(tmp_path):
         ("Slow down near the cones.", "4"),
     ]
     assert all(r["regret"] != "" for r in rows)
+    # Held-out replays are in every row, and θ*'s replay on a seed is one number for all.
+    assert all(r["replay_regret_held_out"] != "" for r in rows)
+    assert len({r["replay_oracle_return"] for r in rows if r["seed"] == "3"}) == 1
 
 
 # Runs `qlap compare` and SIGKILLs its whole process group the moment the Nth finished job's

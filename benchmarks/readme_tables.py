@@ -44,7 +44,7 @@ def replace_table(name: str, table: str, path: Path = README) -> None:
     """Put ``table`` between the ``name`` markers of ``path``."""
     text = path.read_text(encoding="utf-8")
     pattern = re.compile(
-        rf"(<!-- table: {re.escape(name)} -->\n).*?(\n<!-- end table: {re.escape(name)} -->)",
+        rf"(<!-- table: {re.escape(name)} -->\n)(?:.*?\n)?(<!-- end table: {re.escape(name)} -->)",
         re.DOTALL,
     )
     if not pattern.search(text):
@@ -52,5 +52,6 @@ def replace_table(name: str, table: str, path: Path = README) -> None:
             f"{path}: no markers for table '{name}'; add '<!-- table: {name} -->' and "
             f"'<!-- end table: {name} -->' where it belongs"
         )
-    path.write_text(pattern.sub(lambda m: m[1] + table + m[2], text, count=1), encoding="utf-8")
+    new = pattern.sub(lambda m: m[1] + table.rstrip("\n") + "\n" + m[2], text, count=1)
+    path.write_text(new, encoding="utf-8")
     print(f"wrote table '{name}' into {path.relative_to(ROOT)}")

@@ -1,14 +1,15 @@
 """Run the paper's driving grid (mock backend) with pHRI tuned, time it, and print its tables.
 
 4 scenarios × (pHRI at 6 rates once per seed + masked, language-only, QuickLAP, No-Context
-× 6 utterances) × 5 seeds; every episode also replays its final weights without
+× 6 utterances) × the authors' 5 seeds; every episode also replays its final weights without
 corrections (replay regret). pHRI's rate 0 is the untaught robot.
 
-    python benchmarks/bench_compare.py [--workers N] [--out DIR] [--readme]
+    python benchmarks/bench_compare.py [--workers N] [--seeds N] [--out DIR] [--readme]
+                                       [--report-only]
 
-``--out`` keeps the sweep (a rerun resumes it, so regenerating the tables after a change that
-does not touch the numbers takes seconds); ``--readme`` writes the tables into README.md
-between their markers (see readme_tables.py).
+``--out`` keeps the sweep (a rerun resumes it); ``--report-only`` rebuilds the tables from
+the rows already there without running anything; ``--readme`` writes the tables into
+README.md between their markers (see readme_tables.py).
 """
 
 from __future__ import annotations
@@ -78,18 +79,19 @@ def tables(sweep: Sweep) -> tuple[str, str]:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=None)
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=int, default=5, help="the authors' first N seeds")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench-driving")
     parser.add_argument("--readme", action="store_true", help="write the tables into README.md")
+    parser.add_argument("--report-only", action="store_true", help="tables from --out's rows")
     args = parser.parse_args()
     compare = [
         *sorted(str(p) for p in (ROOT / "scenarios" / "driving").glob("*.yaml")),
-        *("--methods", ",".join(METHODS), "--utterances", "paper", "--seeds", str(args.seeds)),
+        *("--methods", ",".join(METHODS), "--utterances", "paper"),
+        *("--seed-list", f"paper:{args.seeds}"),
         *("--backend", "mock", "--tune", f"phri:learning.lr.phri={PHRI_RATES}"),
     ]
-    sweep = run_compare(
-        [*compare, *(["--workers", str(args.workers)] if args.workers else [])], args.out
-    )
+    workers = ["--workers", str(args.workers)] if args.workers else []
+    sweep = run_compare([*compare, *workers], args.out, report_only=args.report_only)
     print(f"{len(sweep.rows)} result rows in {sweep.wall_s:.1f} s ({sweep.ran})")
     nmse, replay = tables(sweep)
     print(nmse, replay, sep="\n\n")

@@ -6,9 +6,11 @@ every episode also replays its final weights without corrections. pHRI's rate 0 
 untaught robot.
 
     python benchmarks/bench_robosuite_grid.py [--workers N] [--seeds 5] [--out DIR] [--readme]
+                                              [--report-only]
 
-``--out`` keeps the sweep (a rerun resumes it); ``--readme`` writes one table per scenario
-into README.md between its markers (see readme_tables.py).
+``--out`` keeps the sweep (a rerun resumes it); ``--report-only`` rebuilds the tables from
+the rows already there; ``--readme`` writes one table per scenario into README.md between its
+markers (see readme_tables.py).
 """
 
 from __future__ import annotations
@@ -66,19 +68,21 @@ def table(sweep: Sweep, scenario: str) -> str:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=None)
-    parser.add_argument("--seeds", type=int, default=5)
+    parser.add_argument("--seeds", type=int, default=5, help="the authors' first N seeds")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench-robosuite")
     parser.add_argument("--scenarios", default=",".join(SCENARIOS))
     parser.add_argument("--readme", action="store_true", help="write the tables into README.md")
+    parser.add_argument("--report-only", action="store_true", help="tables from --out's rows")
     args = parser.parse_args()
     names = args.scenarios.split(",")
     compare = [
         *(str(ROOT / "scenarios" / "robosuite" / f"{n}.yaml") for n in names),
-        *("--methods", ",".join(METHODS), "--utterances", "paper", "--seeds", str(args.seeds)),
+        *("--methods", ",".join(METHODS), "--utterances", "paper"),
+        *("--seed-list", f"paper:{args.seeds}"),
         *("--backend", "mock", "--tune", f"phri:learning.lr.phri={PHRI_RATES}"),
         *(["--workers", str(args.workers)] if args.workers else []),
     ]
-    sweep = run_compare(compare, args.out)
+    sweep = run_compare(compare, args.out, report_only=args.report_only)
     print(f"{len(sweep.rows)} result rows in {sweep.wall_s:.1f} s ({sweep.ran})")
     for name in names:
         text = table(sweep, name)

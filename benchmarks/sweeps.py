@@ -51,9 +51,12 @@ class Sweep:
         return min(cells, key=lambda c: c[metric])["overrides"]
 
 
-def run_compare(args: list[str], out: Path) -> Sweep:
-    """``qlap compare ARGS --out OUT --json`` (resuming whatever OUT already holds)."""
+def run_compare(args: list[str], out: Path, *, report_only: bool = False) -> Sweep:
+    """``qlap compare ARGS --out OUT --json`` (resuming whatever OUT already holds), or with
+    ``report_only`` ``qlap report OUT --json`` (the rows OUT holds, nothing run)."""
     cmd = [sys.executable, "-m", "qlap_cli", "compare", *args, "--out", str(out), "--json"]
+    if report_only:
+        cmd = [sys.executable, "-m", "qlap_cli", "report", str(out), "--json"]
     started = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - started
@@ -61,7 +64,7 @@ def run_compare(args: list[str], out: Path) -> Sweep:
         sys.exit(f"compare failed:\n{done.stderr[-2000:]}")
     with open(out / "results.csv", newline="", encoding="utf-8") as handle:
         rows = list(csv.DictReader(handle))
-    ran = next((line for line in done.stderr.splitlines() if " run, " in line), "")
+    ran = next((line for line in done.stderr.splitlines() if " run, " in line), "report only")
     return Sweep(json.loads(done.stdout), rows, wall, ran.split("→")[0].strip())
 
 

@@ -6,23 +6,20 @@ from typing import Any
 
 import numpy as np
 
+from qlap_cli.boundary import rule_delta
 from qlap_cli.interpretation import Interpretation
 from qlap_cli.interpreter import Interpreter
+from qlap_cli.runner import NO_WORDS
 from qlap_cli.scenario import Scenario
 from qlap_cli.serialize import jsonable
 from qlap_cli.updaters import FULL, UpdateInputs, Updater
 
-#: Rules whose Δθ ``qlap parse`` shows, in this order (oracle needs no words, so it is left out).
-PARSE_METHODS = (
-    "phri",
-    "masked",
-    "language-only",
-    "quicklap",
-    "no-context",
-    "quicklap-reference",
-    "language-only-reference",
-    "no-context-reference",
-)
+
+def default_methods(rules: list[Updater]) -> list[Updater]:
+    """The rules ``qlap parse`` shows unless told: every rule that uses the words or ΔΦ, but
+    not those that need a second reading without ΔΦ or the weights (``no-context``,
+    ``no-context-reference``): name them to see them."""
+    return [r for r in rules if (r.uses_language or r.uses_dphi) and r.context and r.show_weights]
 
 
 def explain(
@@ -35,19 +32,29 @@ def explain(
 ) -> dict[str, Any]:
     """Interpret ``utterance`` as each rule's interpreter sees it (rules that withhold ΔΦ or the
     weights get their own reading), then apply each rule in ``updaters``. The result is plain
-    JSON-ready data; ``withheld`` has one entry per reading that withheld something."""
+    JSON-ready data; ``withheld`` has one entry per reading that withheld something.
+
+    Silence (blank words) asks no model: as in ``qlap run``, every rule that uses language
+    falls back to the physical-only step α·ΔΦ (``fallback`` says which and why).
+    """
     from qlap_updaters import rules
 
+    silent = not utterance.strip()
+    nothing = np.zeros(len(scn.feature_names))
     readings: dict[tuple[bool, bool], Interpretation] = {}
 
     def reading(context: bool, show_weights: bool) -> Interpretation:
         key = (context, show_weights)
         if key not in readings:
-            readings[key] = interpreter.interpret(
-                utterance,
-                dphi if context else None,
-                weights if show_weights else None,
-                stages=FULL,
+            readings[key] = (
+                Interpretation(nothing, nothing, nothing, trace={"silent": True})
+                if silent
+                else interpreter.interpret(
+                    utterance,
+                    dphi if context else None,
+                    weights if show_weights else None,
+                    stages=FULL,
+                )
             )
         return readings[key]
 
@@ -67,7 +74,12 @@ def explain(
             params=scn.learning,
             ground_truth=scn.ground_truth,
         )
-        delta[name] = dict(zip(names, map(float, upd.delta(inputs)), strict=True))
+        step = (
+            scn.learning.alpha * dphi
+            if silent and upd.uses_language
+            else rule_delta(upd, inputs, names, 0)
+        )
+        delta[name] = dict(zip(names, map(float, step), strict=True))
     p = scn.learning
     w_phi, w_mu = rules.fusion_weights(
         with_context.gate,
@@ -94,7 +106,12 @@ def explain(
         "backend": dict(interpreter.backend.describe()),
         "trace": jsonable(with_context.trace),
     }
-    out["silent"] = bool(with_context.trace.get("silent"))
+    out["silent"] = silent
+    if silent:
+        out["fallback"] = {
+            "methods": [n for n, u in updaters.items() if u.uses_language],
+            "reason": NO_WORDS,
+        }
     out["withheld"] = [
         {
             "methods": methods,

@@ -32,7 +32,7 @@ class Interpreter:
 
     def interpret(
         self,
-        utterance: str | None,
+        utterance: str,
         dphi: np.ndarray | None,
         weights: np.ndarray | None,
         *,
@@ -42,17 +42,10 @@ class Interpreter:
         context and ``weights=None`` the current weights.
 
         With ``stages="attention"`` only LM_att is asked; confidence and shift are then zero.
-        Silence (``None`` or blank words) attends nothing and asks no model: gate, confidence
-        and shift are all zero, so the language rules leave every weight (almost) where it is.
         Raises :class:`~qlap_cli.errors.InterpretationError` on a reply that fails validation.
         """
         if stages not in (ATTENTION, FULL):
             raise ValueError(f"stages must be {ATTENTION!r} or {FULL!r}")
-        if utterance is None or not utterance.strip():
-            zeros = np.zeros(len(self.names))
-            return Interpretation(
-                gate=zeros, confidence=zeros.copy(), mu=zeros.copy(), trace={"silent": True}
-            )
         request = InterpretationRequest(
             utterance=utterance,
             features=self.features,

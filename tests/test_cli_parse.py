@@ -107,6 +107,24 @@ def test_weights_default_to_the_initial_ones_and_can_be_set():
     assert out["weights"]["cone_distance"] == 7.0
 
 
+def test_the_rules_shown_by_default_and_on_request():
+    out = parse_json("Be careful.")
+    # Every rule that uses the words or ΔΦ; oracle uses neither, and the rules that read the
+    # words again without ΔΦ (no-context, no-context-reference) only when named.
+    assert list(out["delta"]) == [
+        "phri",
+        "masked",
+        "language-only",
+        "quicklap",
+        "quicklap-reference",
+        "language-only-reference",
+    ]
+    assert out["withheld"] == []
+    out = parse_json("Be careful.", "--methods", "no-context,phri")
+    assert list(out["delta"]) == ["no-context", "phri"]
+    assert [w["methods"] for w in out["withheld"]] == [["no-context"]]
+
+
 def test_table_output_names_every_feature():
     result = parse("Steer clear of the cone.", "--scenario", "driving/c", *C_CORRECTION)
     assert result.exit_code == 0, result.output
@@ -138,6 +156,8 @@ def test_table_output_names_every_feature():
             ["--scenario", "driving/c", "--backend", "gpt-9"],
             "error: --backend: unknown language backend 'gpt-9'",
         ),
+        (["--methods", "quicklap,telepathy"], "error: --methods: unknown updater 'telepathy'"),
+        (["--methods", ","], "error: --methods is empty"),
     ],
 )
 def test_bad_input_is_one_line(args, message):
@@ -162,7 +182,9 @@ def test_parse_with_mock_imports_no_simulator_or_llm_client():
 
 def test_language_only_stays_within_the_cap_and_the_reference_rules_do_not():
     # ΔΦ_cone = 0: the cap allows no shift at all, whatever the words say.
-    out = parse_json("Steer clear of the cone.", "--dphi", "cone_distance=0")
+    every = "language-only,quicklap,no-context,language-only-reference,quicklap-reference,"
+    every += "no-context-reference"
+    out = parse_json("Steer clear of the cone.", "--dphi", "cone_distance=0", "--methods", every)
     assert out["mu"]["cone_distance"] == 6.0 and out["mu_capped"]["cone_distance"] == 0.0
     for rule in ("language-only", "quicklap", "no-context"):
         assert out["delta"][rule]["cone_distance"] == 0.0
@@ -200,7 +222,7 @@ def test_masked_steps_at_alpha_unless_it_has_a_rate_of_its_own(tmp_path, edit, r
 
 
 def test_no_context_reads_without_dphi_or_weights_and_its_reference_keeps_the_weights():
-    out = parse_json("Be careful.")
+    out = parse_json("Be careful.", "--methods", "quicklap,no-context,no-context-reference")
     withheld = {tuple(w["methods"]): w for w in out["withheld"]}
     assert set(withheld) == {("no-context",), ("no-context-reference",)}
     assert withheld[("no-context",)]["dphi_shown"] is False
@@ -213,14 +235,18 @@ def test_no_context_reads_without_dphi_or_weights_and_its_reference_keeps_the_we
     )
 
 
-def test_silence_is_interpreted_as_nothing_attended():
+def test_silence_falls_back_to_the_physical_step_as_run_does():
     out = parse_json("")
     assert out["silent"] is True and out["trace"] == {"silent": True}
     assert set(out["gate"].values()) == set(out["mu"].values()) == {0.0}
+    assert out["fallback"]["reason"] == "no words came with this correction"
+    assert "phri" not in out["fallback"]["methods"] and "quicklap" in out["fallback"]["methods"]
+    # pHRI at its own rate (0.5 in C); every language rule at α = 1, as qlap run falls back.
     assert out["delta"]["phri"]["cone_distance"] == pytest.approx(1.05)
-    assert abs(out["delta"]["quicklap"]["cone_distance"]) < 1e-5
-    assert out["delta"]["masked"]["cone_distance"] == pytest.approx(2.1e-6)
+    for rule in ("masked", "language-only", "quicklap"):
+        assert out["delta"][rule] == out["dphi"]
     table = parse("", "--scenario", "driving/c", *C_CORRECTION)
     assert table.exit_code == 0 and "(silence)" in table.stdout
+    assert "fall back to the physical-only step" in table.stdout
     missing = parse("--scenario", "driving/c")
     assert missing.exit_code == 1 and "'' for a silent correction" in missing.stderr

@@ -113,13 +113,15 @@ def test_replay_scores_the_final_weights_without_corrections(tmp_path):
 def test_an_empty_utterance_is_silence_not_the_scenarios_words():
     out = run_json("driving/c", "--method", "quicklap", "--utterance", "")
     assert out["utterance"] == ""
-    assert all(i["trace"] == {"silent": True} for i in out["interpretations"])
-    # Nothing attended: the prior keeps every weight where it was (steps of ~1e-6·ΔΦ).
+    # No words: each correction falls back to the physical-only step α·ΔΦ, and says so.
+    assert [f["reason"] for f in out["fallbacks"]] == ["no words came with this correction"] * 4
+    assert out["interpretations"] == [None] * 4
     initial = np.array(list(out["weights_initial"].values()))
     final = np.array(list(out["final_weights"].values()))
-    assert np.abs(final - initial).max() < 1e-4
+    np.testing.assert_allclose(final - initial, np.sum(out["dphi_per_update"], axis=0))
     table = runner.invoke(app, ["run", "driving/c", "--utterance", ""])
     assert table.exit_code == 0 and "utterance: (silence)" in table.stdout
+    assert "physical-only fallback" in table.stdout
 
 
 def test_render_png(tmp_path):

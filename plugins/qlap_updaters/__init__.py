@@ -94,6 +94,7 @@ UPDATERS = (
         _language_only_reference,
         language=FULL,
         description="the authors' language-only code: Δθ = r⊙w_μμ, 0/1 gate, no cap",
+        uses_dphi=False,
     ),
     Updater(
         "no-context-reference",
@@ -102,9 +103,13 @@ UPDATERS = (
         context=False,
         description="the authors' no-context code: language-only-reference, the interpreter "
         "shown no ΔΦ but the current weights",
+        uses_dphi=False,
     ),
     Updater(
-        "oracle", _oracle, description="sets θ to the scenario's ground truth at the first update"
+        "oracle",
+        _oracle,
+        description="sets θ to the scenario's ground truth at the first update",
+        uses_dphi=False,
     ),
 )
 

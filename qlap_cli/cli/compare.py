@@ -27,25 +27,44 @@ from qlap_cli.progress import SweepProgress
 @user_errors
 def compare_command(
     scenarios: Annotated[
-        list[str], typer.Argument(help="Scenario YAML files (paths or built-in names).")
-    ],
+        list[str] | None,
+        typer.Argument(
+            help="Scenario YAML files (paths or names from `qlap scenarios`); default: every "
+            "scenario qlap ships for the default scenario's domain (driving: C, CP, CPC-3, "
+            "CPC-4).",
+            show_default=False,
+        ),
+    ] = None,
     methods: Annotated[
         str, typer.Option("--methods", help="Comma-separated learning rules, e.g. phri,quicklap.")
-    ],
+    ] = ...,
     utterances: Annotated[
         str,
         typer.Option(
             "--utterances",
-            help="'paper' (each scenario's list) or a .txt/.yaml file of utterances.",
+            help="'paper' (each scenario's own utterances: the paper's six in qlap's "
+            "scenarios) or a .txt/.yaml file of utterances.",
         ),
     ] = "paper",
     seeds: Annotated[
         int | None,
-        typer.Option("--seeds", min=1, help="Use the first N seeds of the authors' sweep."),
+        typer.Option(
+            "--seeds",
+            min=1,
+            help="N seeds per scenario, from the scenario's seed: seed, seed+1, ... (default 1).",
+        ),
     ] = None,
     seed_list: Annotated[
-        str | None, typer.Option("--seed-list", help="Explicit comma-separated seeds.")
+        str | None,
+        typer.Option(
+            "--seed-list",
+            help="Explicit comma-separated seeds, or 'paper' for the authors' five "
+            "(paper:N for their first N).",
+        ),
     ] = None,
+    force: Annotated[
+        bool, typer.Option("--force", help="Rerun every episode, even those already done.")
+    ] = False,
     backend: BackendOpt = None,
     model: ModelOpt = None,
     api_base: ApiBaseOpt = None,
@@ -105,7 +124,14 @@ def compare_command(
 
     if seeds is not None and seed_list is not None:
         raise QlapError("give either --seeds N or --seed-list a,b,c, not both")
-    seed_values = _seed_list(seed_list) if seed_list is not None else plan.paper_seeds(seeds or 1)
+    seed_values = _seed_list(seed_list) if seed_list is not None else seeds or 1
+    console = make_console(stderr=as_json)
+    if not scenarios:
+        scenarios = assemble.default_scenarios()
+        typer.echo(
+            f"no scenario given: running {', '.join(scenarios)} (name scenarios to choose others)",
+            err=as_json,
+        )
     scns = [assemble.scenario(s) for s in scenarios]
     names = [s.name for s in scns]
     if len(set(names)) != len(names):
@@ -126,7 +152,6 @@ def compare_command(
         backend=backend, backend_settings=settings, regret=regret, replay_seeds=replay_seeds
     )
     jobs = plan.plan(scns, upds, words, seed_values, sweep_settings, axes=axes)
-    console = make_console(stderr=as_json)
     if network:
         # Episodes waiting on a model: one process each, so their simulation CPU spreads over
         # the cores too; forked children inherit the client library the probe imported.
@@ -140,6 +165,7 @@ def compare_command(
                 sweep_settings,
                 out_dir,
                 executor=executor,
+                force=force,
                 on_start=progress.skip,
                 on_done=progress.advance,
             )
@@ -166,14 +192,17 @@ def compare_command(
 
 @user_errors
 def report_command(
-    directory: Annotated[str, typer.Argument(help="The --out directory of a sweep.")],
+    directory: Annotated[
+        str, typer.Argument(help="The --out directory of a sweep, or of run/session folders.")
+    ],
     tune_by: Annotated[
         str,
         typer.Option("--tune-by", help="What 'best setting' minimises: nmse or replay_regret."),
     ] = "nmse",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
-    """Re-print a sweep's tables and redraw its figures from results.csv (finished or not)."""
+    """Re-print a sweep's tables and redraw its figures from results.csv (finished or not);
+    for folders of `qlap run --out` or `qlap play --out` results, their tables over them."""
     from pathlib import Path
 
     from qlap_cli.sweep import report, summary
@@ -223,6 +252,13 @@ def _fork_context():
 
 
 def _seed_list(text: str) -> list[int]:
+    from qlap_cli.sweep.plan import PAPER_SEED_COUNT, paper_seeds
+
+    name, _, count = text.strip().partition(":")
+    if name == "paper":
+        if count and not (count.isdigit() and int(count) > 0):
+            raise QlapError(f"--seed-list {text!r}: paper:N needs a whole number N ≥ 1")
+        return paper_seeds(int(count) if count else PAPER_SEED_COUNT)
     try:
         values = [int(s) for s in text.split(",") if s.strip()]
     except ValueError:

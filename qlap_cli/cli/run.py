@@ -26,7 +26,14 @@ from qlap_cli.progress import EpisodeProgress
 
 @user_errors
 def run_command(
-    scenario: Annotated[str, typer.Argument(help="Scenario YAML (a path, or a built-in name).")],
+    scenario: Annotated[
+        str | None,
+        typer.Argument(
+            help="Scenario YAML (a path, or a name from `qlap scenarios`); default driving/c "
+            "or QLAP_DEFAULT_SCENARIO.",
+            show_default=False,
+        ),
+    ] = None,
     method: Annotated[
         str, typer.Option("--method", "-m", help="Learning rule (see `qlap plugins`).")
     ] = "quicklap",
@@ -66,6 +73,9 @@ def run_command(
     the chosen rule learns."""
     from qlap_cli import outputs, runner
 
+    if scenario is None:
+        scenario = assemble.default_scenario()
+        typer.echo(f"no scenario given: running {scenario} (name one to choose another)", err=True)
     scn = assemble.scenario(scenario)
     upd = assemble.updater_option(method, "--method")
     lm = (
@@ -97,7 +107,7 @@ def run_command(
     if as_json:
         echo_json(data)
     else:
-        _print_run(data, out_dir, render_path)
+        print_run(data, out_dir, render_path)
 
 
 def _render_path(render: str):
@@ -111,7 +121,13 @@ def _render_path(render: str):
     return path
 
 
-def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
+def print_run(
+    data: dict[str, Any],
+    out_dir,
+    render_path,
+    files: tuple[str, str] = ("result.json", "trace.csv"),
+) -> None:
+    """The weights after each update, NMSE and what was written (``qlap run`` and sessions)."""
     from rich.table import Table
 
     console = make_console()
@@ -149,7 +165,7 @@ def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
     if data["sign_flips"]:
         console.print(f"[yellow]sign flipped vs θ*: {', '.join(data['sign_flips'])}[/yellow]")
     if data["utterance"] == "":
-        console.print("utterance: (silence) — nothing attended, no language model asked")
+        console.print("utterance: (silence) — no language model asked")
     elif data["utterance"]:
         console.print(f"utterance: “{data['utterance']}” via {data['backend']['backend']}")
     for fb in data["fallbacks"]:
@@ -157,6 +173,6 @@ def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
             f"[yellow]update {fb['update']}: physical-only fallback — {fb['reason']}[/yellow]"
         )
     if out_dir is not None:
-        console.print(f"wrote {out_dir / 'result.json'} and {out_dir / 'trace.csv'}")
+        console.print(f"wrote {out_dir / files[0]} and {out_dir / files[1]}")
     if render_path is not None:
         console.print(f"wrote {render_path}")

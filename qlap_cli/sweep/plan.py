@@ -22,8 +22,10 @@ import yaml
 
 from qlap_cli.errors import QlapError
 
-# The authors' seed derivation (numpy legacy generator seeded 859), so --seeds 5 gives their five.
+# The authors' seed derivation (numpy legacy generator seeded 859): --seed-list paper gives
+# their five.
 PAPER_SEED_BASE = 859
+PAPER_SEED_COUNT = 5
 
 
 def paper_seeds(n: int) -> list[int]:
@@ -166,30 +168,44 @@ def plan(
     scenarios: Sequence[Any],
     methods: Sequence[Any],
     utterances: list[str] | None,
-    seeds: Sequence[int],
-    settings: SweepSettings,
+    seeds: Sequence[int] | int,
+    settings: SweepSettings | None = None,
     *,
     axes: Sequence[Axis] = (),
 ) -> list[Job]:
     """All episodes of a sweep, language-free rules once per (scenario, setting, seed).
 
-    Each job carries a fingerprint of what its numbers depend on (the scenario file's bytes,
-    the setting, what the rows measure, and for language rules the backend and model), so a
-    rerun after an edit re-runs the episodes it changed instead of keeping stale rows.
+    ``seeds`` is a list for every scenario, or a count N: each scenario's own seed and the
+    N − 1 after it. Each job carries a fingerprint of what its numbers depend on (the
+    scenario file's bytes, the setting, what the rows measure, the code of qlap, the domain,
+    the rule and the backend, the plugins' versions, and for language rules the backend and
+    model), so a rerun after an edit re-runs the episodes it changed instead of keeping stale
+    rows.
     """
+    from qlap_cli.provenance import code_fingerprint
+
+    settings = settings or SweepSettings(backend=None, backend_settings={}, regret=False)
     model = settings.backend_settings.get("model")
     measures = f"{ROW_FORMAT}:{settings.regret}:{settings.replay_seeds}"
     jobs = []
     for scn in scenarios:
         words = utterances if utterances is not None else list(scn.utterances)
         content = Path(scn.path).read_bytes() if scn.path else b""
-        lm = f"{settings.backend or scn.llm.backend}:{model or scn.llm.model or ''}"
+        chosen = settings.backend or scn.llm.backend
+        lm = f"{chosen}:{model or scn.llm.model or ''}"
+        own = [scn.seed + i for i in range(seeds)] if isinstance(seeds, int) else list(seeds)
         for upd in methods:
+            code = code_fingerprint(scn.domain, upd, chosen if upd.uses_language else None)
             for setting in settings_for(axes, upd.name):
                 mark = _fingerprint(
-                    content, upd.name, lm if upd.uses_language else "", label(setting), measures
+                    content,
+                    upd.name,
+                    lm if upd.uses_language else "",
+                    code,
+                    label(setting),
+                    measures,
                 )
-                for seed in seeds:
+                for seed in own:
                     at = (scn.name, str(scn.path), upd.name)
                     if upd.uses_language:
                         jobs += [Job(*at, u, seed, (u,), mark, setting) for u in words]

@@ -25,6 +25,44 @@ TEXT_COLUMNS = (
 )
 
 
+def result_columns(data: dict[str, Any], wall_s: float) -> dict[str, Any]:
+    """The result columns of one finished episode, from its run result contract (results
+    written before a measure existed simply lack its columns)."""
+    flipped = data.get("sign_flips")
+    return {
+        "status": "ok",
+        "error": "",
+        "nmse": data["nmse"],
+        "nmse_mean": data["nmse_mean"],
+        **{f"nmse_after_{i + 1}": x for i, x in enumerate(data["nmse_per_update"])},
+        "regret": data.get("regret", ""),
+        **replay_columns(data.get("replay")),
+        **({} if flipped is None else {"sign_flips": len(flipped)}),
+        **({} if flipped is None else {"flipped_features": " ".join(flipped)}),
+        "fallbacks": len(data["fallbacks"]),
+        "fallback_reasons": " | ".join(f["reason"] for f in data["fallbacks"]),
+        "wall_s": wall_s,
+        **{f"w_{k}": v for k, v in data["final_weights"].items()},
+        **{f"err_{k}": v for k, v in data.get("weight_errors", {}).items()},
+    }
+
+
+def replay_columns(replay: dict[str, Any] | None) -> dict[str, float]:
+    """The replay's numbers as columns (same seed, and held-out seeds if any)."""
+    if replay is None:
+        return {}
+    out = {
+        "replay_return": replay["return"],
+        "replay_oracle_return": replay["oracle_return"],
+        "replay_regret": replay["regret"],
+    }
+    held = replay.get("held_out")
+    if held:
+        out["replay_regret_held_out"] = held["regret"]
+        out["replay_return_held_out"] = held["return"]
+    return out
+
+
 def row_key(row: dict[str, Any]) -> tuple[str, ...]:
     return tuple(str(row.get(k) or "") for k in KEY_COLUMNS)
 

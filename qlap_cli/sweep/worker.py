@@ -12,6 +12,7 @@ from functools import cache
 from typing import Any
 
 from qlap_cli.sweep.plan import Job, Setting, SweepSettings
+from qlap_cli.sweep.results import result_columns
 
 _DOMAINS: dict[tuple[str, str], Any] = {}
 _REPLAYS: dict[tuple[Any, ...], float] = {}
@@ -94,23 +95,7 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
             held_out=settings.replay_seeds,
             oracle_return=lambda seed: _oracle_replay(scn, dom, seed),
         )
-        data = result.as_dict()
-        base = {
-            "status": "ok",
-            "error": "",
-            "nmse": data["nmse"],
-            "nmse_mean": data["nmse_mean"],
-            **{f"nmse_after_{i + 1}": x for i, x in enumerate(data["nmse_per_update"])},
-            "regret": data.get("regret", ""),
-            **replay_columns(data["replay"]),
-            "sign_flips": len(data["sign_flips"]),
-            "flipped_features": " ".join(data["sign_flips"]),
-            "fallbacks": len(data["fallbacks"]),
-            "fallback_reasons": " | ".join(f["reason"] for f in data["fallbacks"]),
-            "wall_s": round(time.perf_counter() - started, 4),
-            **{f"w_{k}": v for k, v in data["final_weights"].items()},
-            **{f"err_{k}": v for k, v in data["weight_errors"].items()},
-        }
+        base = result_columns(result.as_dict(), round(time.perf_counter() - started, 4))
     except Exception as err:  # noqa: BLE001 - a sweep records any episode failure and goes on
         message = " ".join(f"{type(err).__name__}: {err}".split())
         base = {
@@ -130,17 +115,3 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
         }
         for u in job.reported_under
     ]
-
-
-def replay_columns(replay: dict[str, Any]) -> dict[str, float]:
-    """The replay's numbers as result columns (same seed, and held-out seeds if any)."""
-    out = {
-        "replay_return": replay["return"],
-        "replay_oracle_return": replay["oracle_return"],
-        "replay_regret": replay["regret"],
-    }
-    held = replay.get("held_out")
-    if held:
-        out["replay_regret_held_out"] = held["regret"]
-        out["replay_return_held_out"] = held["return"]
-    return out

@@ -151,11 +151,12 @@ def print_run(
     if "regret" in data:
         line += f" · in-episode regret {data['regret']:.2f}"
     console.print(line + f" · {data['wall_s']:.2f} s")
-    replay = data["replay"]
-    console.print(
-        f"replay without corrections, seed {replay['seed']}: regret {replay['regret']:.2f} "
-        f"(θ*·ΣΦ {replay['return']:.2f}; θ* itself {replay['oracle_return']:.2f})"
-    )
+    replay = data.get("replay") or {}  # a live session (qlap play) has none
+    if replay:
+        console.print(
+            f"replay without corrections, seed {replay['seed']}: regret {replay['regret']:.2f} "
+            f"(θ*·ΣΦ {replay['return']:.2f}; θ* itself {replay['oracle_return']:.2f})"
+        )
     held = replay.get("held_out")
     if held:
         console.print(

@@ -81,6 +81,16 @@ CacheOpt = Annotated[
     typer.Option("--cache", help="Directory of cached model replies (default: user cache dir)."),
 ]
 NoCacheOpt = Annotated[bool, typer.Option("--no-cache", help="Neither read nor write the cache.")]
+RegretOpt = Annotated[
+    bool,
+    typer.Option(
+        "--regret", help="Also run the oracle's episode and report the in-episode regret."
+    ),
+]
+TuneByOpt = Annotated[
+    str,
+    typer.Option("--tune-by", help="What 'best setting' minimises: nmse or replay_regret."),
+]
 ReplaySeedsOpt = Annotated[
     int,
     typer.Option(

@@ -14,7 +14,9 @@ from qlap_cli.cli.common import (
     ModelOpt,
     NoCacheOpt,
     OfflineOpt,
+    RegretOpt,
     ReplaySeedsOpt,
+    TuneByOpt,
     backend_settings,
     echo_json,
     make_console,
@@ -85,12 +87,7 @@ def compare_command(
     out: Annotated[
         str, typer.Option("--out", help="Directory for results.csv, summary.json and figures.")
     ] = "qlap-results",
-    regret: Annotated[
-        bool,
-        typer.Option(
-            "--regret", help="Also run the oracle's episodes and report the in-episode regret."
-        ),
-    ] = False,
+    regret: RegretOpt = False,
     replay_seeds: ReplaySeedsOpt = 0,
     set_: Annotated[
         list[str] | None,
@@ -108,10 +105,7 @@ def compare_command(
             "each rule at its best setting (see --tune-by); repeatable.",
         ),
     ] = None,
-    tune_by: Annotated[
-        str,
-        typer.Option("--tune-by", help="What 'best setting' minimises: nmse or replay_regret."),
-    ] = "nmse",
+    tune_by: TuneByOpt = "nmse",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Run every (scenario, method, setting, utterance, seed) episode; resume where a run
@@ -195,10 +189,7 @@ def report_command(
     directory: Annotated[
         str, typer.Argument(help="The --out directory of a sweep, or of run/session folders.")
     ],
-    tune_by: Annotated[
-        str,
-        typer.Option("--tune-by", help="What 'best setting' minimises: nmse or replay_regret."),
-    ] = "nmse",
+    tune_by: TuneByOpt = "nmse",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Re-print a sweep's tables and redraw its figures from results.csv (finished or not);

@@ -14,6 +14,7 @@ from qlap_cli.cli.common import (
     ModelOpt,
     NoCacheOpt,
     OfflineOpt,
+    RegretOpt,
     ReplaySeedsOpt,
     backend_settings,
     echo_json,
@@ -60,12 +61,7 @@ def run_command(
     render: Annotated[
         str | None, typer.Option("--render", help="Draw the episode to a .png (or .gif).")
     ] = None,
-    regret: Annotated[
-        bool,
-        typer.Option(
-            "--regret", help="Also run the oracle's episode and report the in-episode regret."
-        ),
-    ] = False,
+    regret: RegretOpt = False,
     replay_seeds: ReplaySeedsOpt = 0,
     as_json: Annotated[bool, typer.Option("--json", help="Print the result as JSON.")] = False,
 ) -> None:

@@ -35,7 +35,7 @@ def explain(
     JSON-ready data; ``withheld`` has one entry per reading that withheld something.
 
     Silence (blank words) asks no model: as in ``qlap run``, every rule that uses language
-    falls back to the physical-only step α·ΔΦ (``fallback`` says which and why).
+    falls back to the physical-only step at its own rate (``fallback`` says which and why).
     """
     from qlap_updaters import rules
 
@@ -75,7 +75,7 @@ def explain(
             ground_truth=scn.ground_truth,
         )
         step = (
-            scn.learning.alpha * dphi
+            scn.learning.rate(upd.name) * dphi
             if silent and upd.uses_language
             else rule_delta(upd, inputs, names, 0)
         )

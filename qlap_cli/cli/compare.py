@@ -20,10 +20,13 @@ from qlap_cli.cli.common import (
     backend_settings,
     echo_json,
     make_console,
+    print_error,
+    print_warning,
     user_errors,
 )
 from qlap_cli.errors import QlapError
 from qlap_cli.progress import SweepProgress
+from qlap_cli.terminal import inert
 
 
 @user_errors
@@ -74,7 +77,10 @@ def compare_command(
     no_cache: NoCacheOpt = False,
     offline: OfflineOpt = False,
     workers: Annotated[
-        int | None, typer.Option("--workers", min=1, help="Worker processes (default: cores).")
+        int | None,
+        typer.Option(
+            "--workers", min=1, help="Worker processes (default: cores; never more than jobs)."
+        ),
     ] = None,
     max_concurrency: Annotated[
         int,
@@ -87,6 +93,12 @@ def compare_command(
     out: Annotated[
         str, typer.Option("--out", help="Directory for results.csv, summary.json and figures.")
     ] = "qlap-results",
+    wait: Annotated[
+        bool,
+        typer.Option(
+            "--wait", help="If another qlap is writing to --out, wait for it instead of failing."
+        ),
+    ] = False,
     regret: RegretOpt = False,
     replay_seeds: ReplaySeedsOpt = 0,
     set_: Annotated[
@@ -109,11 +121,14 @@ def compare_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Run every (scenario, method, setting, utterance, seed) episode; resume where a run
-    stopped."""
-    from concurrent.futures import ProcessPoolExecutor
+    stopped.
 
+    Exits 1 when any row is degraded (a correction fell back to the physical-only step) or
+    failed; rerunning the same command retries exactly those rows.
+    """
     from qlap_cli import outputs
-    from qlap_cli.sweep import execute, plan, report, summary
+    from qlap_cli.sweep import execute, plan, pool, report, summary
+    from qlap_cli.sweep.lock import FolderLock
     from qlap_cli.sweep.results import RESULTS
 
     if seeds is not None and seed_list is not None:
@@ -146,41 +161,47 @@ def compare_command(
         backend=backend, backend_settings=settings, regret=regret, replay_seeds=replay_seeds
     )
     jobs = plan.plan(scns, upds, words, seed_values, sweep_settings, axes=axes)
-    if network:
-        # Episodes waiting on a model: one process each, so their simulation CPU spreads over
-        # the cores too; forked children inherit the client library the probe imported.
-        executor = ProcessPoolExecutor(max_workers=max_concurrency, mp_context=_fork_context())
-    else:
-        executor = ProcessPoolExecutor(max_workers=workers or execute.default_workers())
+    # Episodes waiting on a model: one process each, so their simulation CPU spreads over the
+    # cores too; forked children inherit the client library the probe imported.
+    slots = max_concurrency if network else workers or execute.default_workers()
+
+    def waiting(holder: str) -> None:
+        typer.echo(
+            f"waiting for qlap (pid {inert(holder, 20)}) to finish writing {out_dir}…", err=True
+        )
+
     try:
-        with SweepProgress(len(jobs)) as progress:
-            outcome = execute.sweep(
-                jobs,
-                sweep_settings,
-                out_dir,
-                executor=executor,
-                force=force,
-                on_start=progress.skip,
-                on_done=progress.advance,
+        with FolderLock(out_dir, wait=wait, on_wait=waiting):
+            with SweepProgress(len(jobs)) as bar:
+                outcome = execute.sweep(
+                    jobs,
+                    sweep_settings,
+                    out_dir,
+                    make_executor=lambda n: pool.process_pool(min(slots, n), fork=network),
+                    force=force,
+                    on_start=bar.skip,
+                    on_done=bar.advance,
+                    warn=print_warning,
+                )
+            console.print(
+                f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
+                f"{outcome.skipped} already done → {out_dir / RESULTS}"
             )
+            data = report.write_all(outcome.rows, out_dir, console, tune_by=tune_metric)
     except KeyboardInterrupt:
-        executor.shutdown(wait=False, cancel_futures=True)
         typer.echo(
             f"interrupted: finished episodes are saved in {out_dir / RESULTS}; "
             "rerun the same command to resume",
             err=True,
         )
         raise typer.Exit(130) from None
-    executor.shutdown()
-    console.print(
-        f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
-        f"{outcome.skipped} already done, {outcome.failed} rows failed"
-        f" → {out_dir / RESULTS}"
-    )
-    data = report.write_all(outcome.rows, out_dir, console, tune_by=tune_metric)
     if as_json:
         echo_json(data)
-    if data["failed"]:
+    if data["degraded"] or data["failed"]:
+        print_error(
+            f"{data['degraded']} degraded and {data['failed']} failed of {data['episodes']} "
+            f"rows in {out_dir / RESULTS}; rerun the same command to retry them"
+        )
         raise typer.Exit(1)
 
 
@@ -193,16 +214,31 @@ def report_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Re-print a sweep's tables and redraw its figures from results.csv (finished or not);
-    for folders of `qlap run --out` or `qlap play --out` results, their tables over them."""
+    for folders of `qlap run --out` or `qlap play --out` results, their tables over them.
+
+    While a compare is still writing the folder, the tables are printed and no file is
+    rewritten.
+    """
     from pathlib import Path
 
     from qlap_cli.sweep import report, summary
+    from qlap_cli.sweep.lock import FolderLock
 
     out_dir = Path(directory)
     metric = summary.tune_metric(tune_by)
-    data = report.write_all(
-        report.rows_from(out_dir), out_dir, make_console(stderr=as_json), tune_by=metric
-    )
+    rows = report.rows_from(out_dir, warn=print_warning)
+    console = make_console(stderr=as_json)
+    lock = FolderLock(out_dir)
+    try:
+        lock.acquire()
+    except QlapError as err:  # a compare still writing there, or a folder we cannot write
+        data = report.write_all(rows, out_dir, console, files=False, tune_by=metric)
+        print_warning(f"{err}; the tables are printed, summary.json and figures not redrawn")
+    else:
+        try:
+            data = report.write_all(rows, out_dir, console, tune_by=metric)
+        finally:
+            lock.release()
     if as_json:
         echo_json(data)
 
@@ -232,14 +268,6 @@ def _check_axes(scenarios, updaters, axes) -> None:
     for text, setting in combined.items():
         if len(setting) > 1:
             check(setting, f"the setting {text}")
-
-
-def _fork_context():
-    """Fork where the platform has it (no re-import per worker), else the default."""
-    import multiprocessing
-
-    methods = multiprocessing.get_all_start_methods()
-    return multiprocessing.get_context("fork" if "fork" in methods else None)
 
 
 def _seed_list(text: str) -> list[int]:

@@ -9,6 +9,7 @@ import typer
 from qlap_cli import assemble, plugins
 from qlap_cli.cli.common import echo_json, make_console, user_errors
 from qlap_cli.errors import QlapError
+from qlap_cli.terminal import inert
 
 
 @user_errors
@@ -21,21 +22,19 @@ def plugins_command(
     if as_json:
         echo_json(summaries)
         return
-    from rich.markup import escape
     from rich.table import Table
+    from rich.text import Text
 
     console = make_console()
     table = Table(title="qlap plugins (QLAP_LOAD_PLUGINS takes the plugin or distribution name)")
     for column in ("plugin", "distribution", "version", "description"):
         table.add_column(column)
     for s in summaries:
-        about = s["description"]
+        about: str | Text = s["description"]
         if s["status"] != "ok":
-            about = f"[red]skipped: {escape(s['problem'])}[/red]"
-        else:
-            about = escape(about)
+            about = Text(inert(f"skipped: {s['problem']}"), style="red")
         name = s["name"] + (" (built-in)" if s["builtin"] else "")
-        table.add_row(escape(name), escape(s["distribution"] or ""), s["version"] or "", about)
+        table.add_row(name, s["distribution"] or "", s["version"] or "", about)
     console.print(table)
     names = Table(title="what they registered (scenarios: see qlap scenarios)")
     for column in ("kind", "name", "plugin", "description"):
@@ -43,12 +42,7 @@ def plugins_command(
     for s in summaries:
         for entry in s["registered"]:
             if entry["kind"] != "scenario":
-                names.add_row(
-                    entry["kind"],
-                    escape(entry["name"]),
-                    escape(s["name"]),
-                    escape(entry["description"]),
-                )
+                names.add_row(entry["kind"], entry["name"], s["name"], entry["description"])
     console.print(names)
 
 
@@ -80,7 +74,6 @@ def scenarios_command(
     if as_json:
         echo_json(rows)
         return
-    from rich.markup import escape
     from rich.table import Table
 
     table = Table(title="scenarios (use the name wherever a scenario path goes)")
@@ -88,7 +81,7 @@ def scenarios_command(
         table.add_column(column)
     for row in rows:
         table.add_row(
-            *(escape(row[k]) for k in ("name", "title", "domain", "plugin")),
-            escape(", ".join(row["features"])),
+            *(row[k] for k in ("name", "title", "domain", "plugin")),
+            ", ".join(row["features"]),
         )
     make_console().print(table)

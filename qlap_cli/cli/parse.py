@@ -9,6 +9,7 @@ import typer
 
 from qlap_cli import assemble, plugins
 from qlap_cli.cli.common import (
+    ERROR_CHARS,
     ApiBaseOpt,
     BackendOpt,
     CacheOpt,
@@ -19,9 +20,11 @@ from qlap_cli.cli.common import (
     echo_json,
     make_console,
     parse_assignments,
+    text_argument,
     user_errors,
 )
 from qlap_cli.errors import QlapError
+from qlap_cli.terminal import inert
 
 
 @user_errors
@@ -83,6 +86,8 @@ def parse_command(
     from qlap_cli.explain import default_methods, explain
     from qlap_cli.interpreter import Interpreter
 
+    if text is not None:
+        text = text_argument(text, "TEXT")
     spec = scenario or assemble.default_scenario()
     scn = assemble.scenario(spec)
     names = scn.feature_names
@@ -103,7 +108,8 @@ def parse_command(
     )
     if audio_path is not None:
         text = _transcribe(lm, audio_path)
-        typer.echo(f"transcript: {text}", err=as_json)  # stdout stays pure JSON with --json
+        # stdout stays pure JSON with --json
+        typer.echo(f"transcript: {inert(text, ERROR_CHARS)}", err=as_json)
     interpreter = Interpreter(lm, scn.features, scn.environment)
     report = explain(scn, interpreter, {r.name: r for r in rules}, text, dphi_vec, theta)
     report["context"] = {
@@ -178,15 +184,14 @@ def _transcribe(lm: Any, path) -> str:
 
 
 def _print_parse(report: dict[str, Any]) -> None:
-    from rich.markup import escape
     from rich.table import Table
 
     backend = report["backend"]["backend"]
     names = report["features"]
     console = make_console()
-    console.print(escape(_context_line(report)), soft_wrap=True)
+    console.print(_context_line(report), soft_wrap=True)
     said = "(silence)" if report["silent"] else f"“{report['utterance']}”"
-    table = Table(title=escape(f"{said} — {report['scenario']}, backend {backend}"))
+    table = Table(title=f"{said} — {report['scenario']}, backend {backend}")
     table.add_column("feature", no_wrap=True)
     keys = {
         "ΔΦ": "dphi",
@@ -205,13 +210,13 @@ def _print_parse(report: dict[str, Any]) -> None:
     if report["silent"]:
         console.print(
             "silence: no language model asked; as in qlap run, the rules that use language "
-            "fall back to the physical-only step α·ΔΦ"
+            "fall back to the physical-only step at their own rate (α unless learning.lr sets one)"
         )
     for reading in [] if report["silent"] else report["withheld"]:
         shown = {"ΔΦ": reading["dphi_shown"], "weights": reading["weights_shown"]}
         hidden = [what for what, seen in shown.items() if not seen]
         title = f"what {', '.join(reading['methods'])} read without {' or '.join(hidden)}"
-        withheld = Table(title=escape(title))
+        withheld = Table(title=title)
         withheld.add_column("feature", no_wrap=True)
         for column in ("gate r", "conf m", "μ"):
             withheld.add_column(column, justify="right")
@@ -231,7 +236,7 @@ def _print_parse(report: dict[str, Any]) -> None:
         deltas = Table(title=title)
         deltas.add_column("feature", no_wrap=True)
         for method in methods:
-            deltas.add_column(escape(method), justify="right", no_wrap=True)
+            deltas.add_column(method, justify="right", no_wrap=True)
         for name in names:
             deltas.add_row(name, *(f"{report['delta'][m][name]:+.3f}" for m in methods))
         console.print(deltas)

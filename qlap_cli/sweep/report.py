@@ -14,14 +14,32 @@ from qlap_cli.sweep.results import RESULTS, read_results, result_columns
 
 
 def _cell(entry: dict[str, Any] | None, metric: str = "nmse", sem: str = "sem") -> str:
-    if entry is None or entry.get(metric) is None or not math.isfinite(entry[metric]):
+    """``mean ± SEM`` of a cell's ok rows, then how many rows were left out of it."""
+    if entry is None:
         return "—"
+    value = entry.get(metric)
     digits = 4 if metric == "nmse" else 2
-    return f"{entry[metric]:.{digits}f} ± {entry[sem]:.{digits}f}"
+    shown = (
+        f"{value:.{digits}f} ± {entry[sem]:.{digits}f}"
+        if entry["episodes"] and value is not None and math.isfinite(value)
+        else "—"
+    )
+    left = [f"{entry[k]} {k}" for k in ("degraded", "failed") if entry.get(k)]
+    return f"{shown} ({', '.join(left)})" if left else shown
+
+
+def left_out_line(data: dict[str, Any]) -> str | None:
+    """One line saying how many rows no mean includes, or ``None`` when every row is ok."""
+    if not (data["degraded"] or data["failed"]):
+        return None
+    return (
+        f"{data['degraded']} degraded and {data['failed']} failed of {data['episodes']} rows "
+        f"are left out of every mean (counted in brackets); see status, fallback_reasons "
+        f"and error in results.csv"
+    )
 
 
 def print_summary(data: dict[str, Any], console) -> None:
-    from rich.markup import escape
     from rich.table import Table
 
     labels = data["labels"]
@@ -39,10 +57,10 @@ def print_summary(data: dict[str, Any], console) -> None:
         table = Table(title=title)
         table.add_column(group)
         for name in labels:
-            table.add_column(escape(name), justify="right", overflow="fold")
+            table.add_column(name, justify="right", overflow="fold")
         cells = {(c[group], c["label"]): c for c in data[f"by_{group}"]}
         for name in data[f"{group}s"]:
-            table.add_row(escape(name), *(_cell(cells.get((name, m)), metric, sem) for m in labels))
+            table.add_row(name, *(_cell(cells.get((name, m)), metric, sem) for m in labels))
         console.print(table)
 
     curves = {c["label"]: c["curve"] for c in data["convergence"]}
@@ -52,18 +70,16 @@ def print_summary(data: dict[str, Any], console) -> None:
     for k in range(1, steps + 1):
         table.add_column(f"after {k}", justify="right")
     for m in labels:
-        table.add_row(escape(m), *(f"{p['nmse']:.4f}" for p in curves.get(m, [])))
+        table.add_row(m, *(f"{p['nmse']:.4f}" for p in curves.get(m, [])))
     console.print(table)
     if data["tuned"]:
         _print_tuned(data, console)
-    if data["failed"]:
-        console.print(
-            f"[red]{data['failed']} of {data['episodes']} rows failed; see results.csv[/red]"
-        )
+    line = left_out_line(data)
+    if line:
+        console.print(line, style="yellow")
 
 
 def _print_tuned(data: dict[str, Any], console) -> None:
-    from rich.markup import escape
     from rich.table import Table
 
     table = Table(
@@ -81,20 +97,26 @@ def _print_tuned(data: dict[str, Any], console) -> None:
                 "—"
                 if c is None
                 else f"{_cell(c)} · {_cell(c, 'replay_regret', 'replay_regret_sem')}\n"
-                + escape(c["overrides"] or "defaults")
+                + (c["overrides"] or "defaults")
             )
         table.add_row(name, *row)
     console.print(table)
 
 
 def write_all(
-    rows: list[dict[str, Any]], out_dir: Path, console, *, tune_by: str = "nmse"
+    rows: list[dict[str, Any]],
+    out_dir: Path,
+    console,
+    *,
+    files: bool = True,
+    tune_by: str = "nmse",
 ) -> dict[str, Any]:
-    """Summary JSON, the figures and the terminal tables for ``rows``."""
+    """Summary JSON, the figures (unless not ``files``) and the terminal tables."""
     data = summary.summarise(rows, tune_by)
-    outputs.write_json(out_dir / "summary.json", data)
-    if any(r.get("status") == "ok" for r in rows):
-        figures.draw(data, out_dir)
+    if files:
+        outputs.write_json(out_dir / "summary.json", data)
+        if data["ok"]:
+            figures.draw(data, out_dir)
     print_summary(data, console)
     return data
 
@@ -104,12 +126,13 @@ def write_all(
 RUN_FILES = ("result.json", "session.json")
 
 
-def rows_from(out_dir: Path) -> list[dict[str, Any]]:
-    """A sweep's rows from ``results.csv``, else one row per run or session folder in or
-    under ``out_dir`` (their ``utterance`` is the folder, when the words were a person's)."""
+def rows_from(out_dir: Path, warn=None) -> list[dict[str, Any]]:
+    """A sweep's rows from ``results.csv`` (``warn`` hears each line left out), else one row
+    per run or session folder in or under ``out_dir`` (their ``utterance`` is the folder, when
+    the words were a person's)."""
     path = out_dir / RESULTS
     if path.is_file():
-        rows = read_results(path)
+        rows = read_results(path, warn=warn)
         if not rows:
             raise QlapError(f"{path}: has no result rows yet")
         return rows

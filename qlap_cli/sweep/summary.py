@@ -1,7 +1,10 @@
 """Aggregates of a sweep's rows, as the paper reports them (pure: rows in, tables out).
 
 Rows are grouped by scenario, method and setting (the ``overrides`` column); a method at a
-non-default setting is labelled ``method (overrides)`` in tables and figures.
+non-default setting is labelled ``method (overrides)`` in tables and figures. Every mean is
+over ``ok`` rows only. ``degraded`` rows (a correction fell back to the physical-only step, so
+the rule was not applied as specified) and ``failed`` rows are left out of it and counted
+beside it, per cell, so a table never passes off a fallback as the method.
 """
 
 from __future__ import annotations
@@ -17,6 +20,8 @@ from qlap_cli.errors import QlapError
 
 #: What "the best setting" of a rule may minimise (``--tune-by``).
 TUNE_METRICS = ("nmse", "replay_regret")
+#: What a cell is keyed by besides its group: the rule and its setting.
+VARIANT = ("method", "overrides")
 
 
 def tune_metric(name: str) -> str:
@@ -41,20 +46,38 @@ def label(method: str, overrides: str) -> str:
     return f"{method} ({overrides})" if overrides else method
 
 
-def _number(value: Any) -> bool:
-    return isinstance(value, int | float) and not isinstance(value, bool)
+def _finite(value: Any) -> bool:
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
 
 
 def _ok(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [r for r in rows if r.get("status") == "ok" and _number(r.get("nmse"))]
+    return [r for r in rows if r.get("status") == "ok" and _finite(r.get("nmse"))]
+
+
+def _left_out(rows: Iterable[dict[str, Any]], *keys: str) -> dict[tuple, dict[str, int]]:
+    """Per group of ``keys``: how many rows are degraded and how many failed (any row that is
+    not ok counts as failed)."""
+    counts: dict[tuple, dict[str, int]] = defaultdict(lambda: {"degraded": 0, "failed": 0})
+    for r in rows:
+        if r.get("status") == "ok" and _finite(r.get("nmse")):
+            continue
+        kind = "degraded" if r.get("status") == "degraded" else "failed"
+        counts[tuple(r.get(k) for k in keys)][kind] += 1
+    return counts
 
 
 def _order(values: Iterable[str]) -> list[str]:
     return list(dict.fromkeys(values))
 
 
-def _variant(row: dict[str, Any]) -> tuple[str, str]:
-    return row["method"], str(row.get("overrides") or "")
+def _order_keys(rows: Iterable[dict[str, Any]], *keys: str) -> list[tuple]:
+    return list(dict.fromkeys(tuple(r.get(k) for k in keys) for r in rows))
+
+
+def _with_overrides(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Rows with an ``overrides`` text ("" for the defaults, and in files made before sweeps
+    had axes)."""
+    return [{**r, "overrides": str(r.get("overrides") or "")} for r in rows]
 
 
 def _describe(method: str, overrides: str) -> dict[str, str]:
@@ -65,48 +88,51 @@ def _across_utterances(rows: Sequence[dict[str, Any]], metric: str) -> tuple[flo
     """Mean over seeds per utterance, then mean ± SEM across utterances (the paper's way)."""
     per_utt: dict[str, list[float]] = defaultdict(list)
     for r in rows:
-        if _number(r.get(metric)):
+        if _finite(r.get(metric)):
             per_utt[r["utterance"]].append(float(r[metric]))
     return mean_sem([float(np.mean(v)) for v in per_utt.values()])
 
 
 def by_scenario(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """NMSE and replay regret per (scenario, method, setting): mean over seeds per utterance,
-    then mean ± SEM across utterances (the paper's per-scenario table)."""
-    cells: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
+    then mean ± SEM across utterances (the paper's per-scenario table); NaN where no ok row
+    has the measure."""
+    rows = _with_overrides(rows)
+    keys = ("scenario", *VARIANT)
+    cells: dict[tuple, list[dict[str, Any]]] = {k: [] for k in _order_keys(rows, *keys)}
     for r in _ok(rows):
-        cells[(r["scenario"], *_variant(r))].append(r)
+        cells[tuple(r[k] for k in keys)].append(r)
+    left = _left_out(rows, *keys)
     out = []
     for (scenario, method, overrides), mine in cells.items():
         nmse, sem = _across_utterances(mine, "nmse")
         regret, regret_sem = _across_utterances(mine, "replay_regret")
-        flips = [r["sign_flips"] for r in mine if _number(r.get("sign_flips"))]
+        flips = [r["sign_flips"] for r in mine if _finite(r.get("sign_flips"))]
         out.append(
             {
                 "scenario": scenario,
                 **_describe(method, overrides),
                 "nmse": nmse,
                 "sem": sem,
-                # None where rows predate the measure (JSON has no NaN).
-                "replay_regret": _finite(regret),
-                "replay_regret_sem": _finite(regret_sem),
-                "sign_flips": float(np.mean(flips)) if flips else None,
+                "replay_regret": regret,
+                "replay_regret_sem": regret_sem,
+                "sign_flips": float(np.mean(flips)) if flips else math.nan,
                 "utterances": len({r["utterance"] for r in mine}),
                 "episodes": len(mine),
+                **left.get((scenario, method, overrides), {"degraded": 0, "failed": 0}),
             }
         )
     return out
 
 
-def _finite(value: float) -> float | None:
-    return value if math.isfinite(value) else None
-
-
 def by_utterance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """NMSE per (utterance, method, setting), mean ± SEM over scenarios and seeds."""
-    cells: dict[tuple[str, str, str], list[float]] = defaultdict(list)
+    rows = _with_overrides(rows)
+    keys = ("utterance", *VARIANT)
+    cells: dict[tuple, list[float]] = {k: [] for k in _order_keys(rows, *keys)}
     for r in _ok(rows):
-        cells[(r["utterance"], *_variant(r))].append(r["nmse"])
+        cells[tuple(r[k] for k in keys)].append(r["nmse"])
+    left = _left_out(rows, *keys)
     out = []
     for (utterance, method, overrides), values in cells.items():
         mean, sem = mean_sem(values)
@@ -117,6 +143,7 @@ def by_utterance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 "nmse": mean,
                 "sem": sem,
                 "episodes": len(values),
+                **left.get((utterance, method, overrides), {"degraded": 0, "failed": 0}),
             }
         )
     return out
@@ -125,18 +152,18 @@ def by_utterance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 def convergence(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """Mean ± SEM NMSE after each intervention, per method and setting (the paper's Fig. 3b)."""
     out = []
-    ok = _ok(rows)
-    for method, overrides in _order(_variant(r) for r in ok):
-        mine = [r for r in ok if _variant(r) == (method, overrides)]
+    ok = _ok(_with_overrides(rows))
+    for method, overrides in _order_keys(ok, *VARIANT):
+        mine = [r for r in ok if (r["method"], r["overrides"]) == (method, overrides)]
         k = 1
         curve = []
-        while any(_number(r.get(f"nmse_after_{k}")) for r in mine):
+        while any(_finite(r.get(f"nmse_after_{k}")) for r in mine):
             mean, sem = mean_sem(
-                [r[f"nmse_after_{k}"] for r in mine if _number(r.get(f"nmse_after_{k}"))]
+                [r[f"nmse_after_{k}"] for r in mine if _finite(r.get(f"nmse_after_{k}"))]
             )
             curve.append({"after": k, "nmse": mean, "sem": sem})
             k += 1
-        out.append({**_describe(method, overrides), "curve": curve})
+        out.append({**_describe(method, overrides), "curve": curve, "episodes": len(mine)})
     return out
 
 
@@ -155,7 +182,7 @@ def best_settings(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                     out.append(_best(scenario, method, metric, pick["overrides"], pick[metric]))
             per_setting: dict[str, list[float]] = defaultdict(list)
             for c in mine:
-                if c[metric] is not None:
+                if _finite(c[metric]):
                     per_setting[c["overrides"]].append(c[metric])
             overall = [
                 {"overrides": o, metric: float(np.mean(v))}
@@ -169,7 +196,7 @@ def best_settings(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def _lowest(cells: Sequence[dict[str, Any]], metric: str) -> dict[str, Any] | None:
-    finite = [c for c in cells if c[metric] is not None and math.isfinite(c[metric])]
+    finite = [c for c in cells if _finite(c[metric])]
     return min(finite, key=lambda c: c[metric]) if finite else None
 
 
@@ -199,15 +226,21 @@ def tuned(
 
 
 def summarise(rows: Sequence[dict[str, Any]], tune_by: str = "nmse") -> dict[str, Any]:
-    failed = [r for r in rows if r.get("status") != "ok"]
+    """Counts and tables of ``rows``; NaN stands for a mean with no ok row (null in JSON)."""
+    rows = _with_overrides(rows)
+    left = _left_out(rows)
+    counts = left.get((), {"degraded": 0, "failed": 0})
     cells = by_scenario(rows)
     best = best_settings(cells)
     return {
         "episodes": len(rows),
-        "failed": len(failed),
+        "ok": len(rows) - counts["degraded"] - counts["failed"],
+        "degraded": counts["degraded"],
+        "failed": counts["failed"],
+        "means_over": "ok rows only; degraded and failed rows are left out and counted",
         "scenarios": _order(r["scenario"] for r in rows),
         "methods": _order(r["method"] for r in rows),
-        "labels": _order(label(*_variant(r)) for r in rows),
+        "labels": _order(label(r["method"], r["overrides"]) for r in rows),
         "utterances": _order(r["utterance"] for r in rows),
         "by_scenario": cells,
         "by_utterance": by_utterance(rows),

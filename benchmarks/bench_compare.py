@@ -1,103 +1,103 @@
-"""Time the paper's whole driving grid with the mock backend, then print its table.
+"""Run the paper's driving grid (mock backend) with pHRI tuned, time it, and print its tables.
 
-4 scenarios × (pHRI once per seed + masked, language-only, QuickLAP, No-Context × 6
-utterances) × the authors' 5 seeds (``--seed-list paper:5``) = 500 episodes, as one
-``qlap compare`` command: process start-up, imports, workers and result files included.
+4 scenarios × (pHRI at 6 rates once per seed + masked, language-only, QuickLAP, No-Context
+× 6 utterances) × the authors' 5 seeds; every episode also replays its final weights without
+corrections (replay regret). pHRI's rate 0 is the untaught robot.
 
-    python benchmarks/bench_compare.py [--workers N] [--seeds N (the authors' first N)]
-                                       [--executor ray] [--json]
+    python benchmarks/bench_compare.py [--workers N] [--seeds N] [--out DIR] [--readme]
+                                       [--report-only]
+
+``--out`` keeps the sweep (a rerun resumes it); ``--report-only`` rebuilds the tables from
+the rows already there without running anything; ``--readme`` writes the tables into
+README.md between their markers (see readme_tables.py).
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
-import json
-import subprocess
-import sys
-import tempfile
-import time
+from collections import defaultdict
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
+import numpy as np
+from readme_tables import ROOT, markdown_table, replace_table
+from sweeps import Sweep, rate, run_compare
+
 PAPER = {  # appendix per-scenario table: pHRI, Masked dPhi, QuickLAP
     "C": (0.6923, 0.4783, 0.2071),
     "CP": (0.5941, 0.3034, 0.0761),
     "CPC-3": (0.4496, 0.4177, 0.3468),
     "CPC-4": (0.3189, 0.2876, 0.2058),
 }
+METHODS = ("phri", "masked", "language-only", "quicklap", "no-context")
+PHRI_RATES = "0,0.25,0.5,1,2,4"
+PAPER_RATE = "learning.lr.phri=0.5"  # the authors' code; the scenario files say so too
+UNTAUGHT = "learning.lr.phri=0"
+NAMES = {
+    "masked": "Masked",
+    "language-only": "Language-only",
+    "quicklap": "QuickLAP",
+    "no-context": "No-Context",
+}
 
 
-def run_grid(
-    seeds: int = 5, workers: int | None = None, executor: str = "process"
-) -> tuple[float, list[dict[str, str]], dict]:
-    """Wall seconds of the grid, its result rows and its summary."""
-    with tempfile.TemporaryDirectory() as tmp:
-        cmd = [
-            sys.executable,
-            "-m",
-            "qlap_cli",
-            "compare",
-            *sorted(str(p) for p in (ROOT / "scenarios" / "driving").glob("*.yaml")),
-            "--methods",
-            "phri,masked,language-only,quicklap,no-context",
-            "--utterances",
-            "paper",
-            "--seed-list",
-            f"paper:{seeds}",
-            "--backend",
-            "mock",
-            "--out",
-            tmp,
-            "--executor",
-            executor,
-            "--json",
-        ]
-        if workers:
-            cmd += ["--workers", str(workers)]
-        started = time.perf_counter()
-        done = subprocess.run(cmd, capture_output=True, text=True)
-        wall = time.perf_counter() - started
-        if done.returncode != 0:
-            sys.exit(f"compare failed:\n{done.stderr[-2000:]}")
-        with (Path(tmp) / "results.csv").open(newline="") as handle:
-            rows = list(csv.DictReader(handle))
-    return wall, rows, json.loads(done.stdout)
-
-
-def episode_seconds(rows: list[dict[str, str]]) -> float:
-    """The episodes' own time (each episode once, though pHRI's rows repeat per utterance)."""
-    seen = {}
-    for r in rows:
-        words = "" if r["method"] == "phri" else r["utterance"]
-        seen[(r["scenario"], r["method"], r["seed"], words)] = float(r["wall_s"])
-    return sum(seen.values())
+def tables(sweep: Sweep) -> tuple[str, str]:
+    """(NMSE table, replay-regret table): the paper's columns plus pHRI at the rate that is
+    best for that table's metric, and the untaught robot."""
+    oracle = defaultdict(list)
+    for r in sweep.rows:
+        if r["status"] == "ok" and r["method"] == "phri" and r["overrides"] == UNTAUGHT:
+            oracle[r["scenario"]].append(float(r["replay_oracle_return"]))
+    header = [
+        "scenario",
+        "untaught",
+        "pHRI, rate 0.5",
+        "pHRI, best rate",
+        *(NAMES[m] for m in METHODS[1:]),
+    ]
+    out = []
+    for metric in ("nmse", "replay_regret"):
+        body = []
+        for scenario in sweep.summary["scenarios"]:
+            tuned = sweep.best(scenario, "phri", metric, skip=(UNTAUGHT,))
+            row = [
+                scenario,
+                sweep.shown(scenario, "phri", UNTAUGHT, metric).split(" ±")[0],
+                sweep.shown(scenario, "phri", PAPER_RATE, metric),
+                f"{sweep.shown(scenario, 'phri', tuned, metric)} (rate {rate(tuned)})",
+                *(sweep.shown(scenario, m, "", metric) for m in METHODS[1:]),
+            ]
+            if metric == "nmse":
+                row.append(" / ".join(f"{x:.4f}" for x in PAPER.get(scenario, ())))
+            else:
+                row.append(f"{np.mean(oracle[scenario]):.1f}")
+            body.append(row)
+        extra = "paper: pHRI / Masked / QuickLAP" if metric == "nmse" else "θ* replay return"
+        out.append(markdown_table([*header, extra], body))
+    return out[0], out[1]
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--workers", type=int, default=None)
-    parser.add_argument("--seeds", type=int, default=5)
-    parser.add_argument("--executor", choices=["process", "ray"], default="process")
-    parser.add_argument("--json", action="store_true", help="Print the timings as JSON.")
+    parser.add_argument("--seeds", type=int, default=5, help="the authors' first N seeds")
+    parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench-driving")
+    parser.add_argument("--readme", action="store_true", help="write the tables into README.md")
+    parser.add_argument("--report-only", action="store_true", help="tables from --out's rows")
     args = parser.parse_args()
-    wall, rows, summary = run_grid(args.seeds, args.workers, args.executor)
-    inside = episode_seconds(rows)
-    if args.json:
-        print(json.dumps({"wall": wall, "rows": len(rows), "episode_seconds": inside}))
-        return
-    print(f"full grid: {len(rows)} result rows in {wall:.1f} s ({inside:.1f} s inside episodes)")
-    cells = {(c["scenario"], c["method"]): c for c in summary["by_scenario"]}
-    methods = summary["methods"]
-    print("| scenario | " + " | ".join(methods) + " | paper pHRI / Masked / QuickLAP |")
-    print("|---" * (len(methods) + 2) + "|")
-    for scenario in summary["scenarios"]:
-        row = [
-            f"{cells[(scenario, m)]['nmse']:.4f} ± {cells[(scenario, m)]['sem']:.4f}"
-            for m in methods
-        ]
-        paper = " / ".join(f"{x:.4f}" for x in PAPER.get(scenario, ()))
-        print(f"| {scenario} | " + " | ".join(row) + f" | {paper} |")
+    compare = [
+        *sorted(str(p) for p in (ROOT / "scenarios" / "driving").glob("*.yaml")),
+        *("--methods", ",".join(METHODS), "--utterances", "paper"),
+        *("--seed-list", f"paper:{args.seeds}"),
+        *("--backend", "mock", "--tune", f"phri:learning.lr.phri={PHRI_RATES}"),
+    ]
+    workers = ["--workers", str(args.workers)] if args.workers else []
+    sweep = run_compare([*compare, *workers], args.out, report_only=args.report_only)
+    print(f"{len(sweep.rows)} result rows in {sweep.wall_s:.1f} s ({sweep.ran})")
+    nmse, replay = tables(sweep)
+    print(nmse, replay, sep="\n\n")
+    if args.readme:
+        replace_table("driving-nmse", nmse)
+        replace_table("driving-replay", replay)
 
 
 if __name__ == "__main__":

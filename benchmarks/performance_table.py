@@ -1,14 +1,12 @@
-"""The README's performance table, measured: each row runs one of the bench scripts.
+"""The README's performance table (simulation, sweeps, CLI), measured by the bench scripts.
 
-The fault rows come from ``bench_faults.py`` and the play-window rows from ``bench_play.py``
-(run them separately); every other row is printed here.
-
-    python benchmarks/performance_table.py [--before REV] [--robosuite-sweep] [--repeat 5]
+    python benchmarks/performance_table.py [--before REV] [--repeat 5] [--readme]
 
 ``--before REV`` also times the driving episode and its split on an older revision (extracted
-with ``git archive``, run first on PYTHONPATH), for the "was" figures. ``--robosuite-sweep``
-adds the two-block sweep (minutes). Timings are best-of-N wall times; on a shared machine run
-it when the load is low (``uptime`` is printed with the table).
+with ``git archive``, run first on PYTHONPATH), for the "was" figures; ``--readme`` writes the
+table into README.md between its markers. The fault and play-window rows are
+``bench_faults.py``'s and ``bench_play.py``'s. Timings are best-of-N wall times; on a shared
+machine run it when the load is low (the load average is printed with the table).
 """
 
 from __future__ import annotations
@@ -24,9 +22,10 @@ import time
 from collections.abc import Sequence
 from pathlib import Path
 
-from bench_compare import run_grid
 from bench_llm_concurrency import sweep as llm_sweep
 from bench_mock import DPHI, FEATURES, UTTERANCES, bench
+from readme_tables import markdown_table, replace_table
+from sweeps import run_compare
 
 from qlap_cli.interpretation import InterpretationRequest
 from qlap_mock import interpreter
@@ -70,6 +69,18 @@ def shares(split: dict, top: int = 5) -> str:
     return ", ".join(f"{k} {v / wall:.0%}" for k, v in list(parts.items())[:top])
 
 
+def quick_start_grid(*extra: str) -> tuple[float, int]:
+    """Wall seconds and result rows of the README's quick-start grid, as one command."""
+    args = [
+        *sorted(str(p) for p in (ROOT / "scenarios" / "driving").glob("*.yaml")),
+        *("--methods", "phri,masked,language-only,quicklap,no-context", "--utterances", "paper"),
+        *("--seed-list", "paper", "--backend", "mock", *extra),
+    ]
+    with tempfile.TemporaryDirectory() as tmp:
+        sweep = run_compare(args, Path(tmp))
+    return sweep.wall_s, len(sweep.rows)
+
+
 def old_tree(rev: str, into: Path) -> Path:
     archive = subprocess.run(["git", "archive", rev], cwd=ROOT, capture_output=True, check=True)
     path = into / rev
@@ -84,8 +95,8 @@ def old_tree(rev: str, into: Path) -> Path:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", metavar="REV", help="Also time the driving episode at REV.")
-    parser.add_argument("--robosuite-sweep", action="store_true", help="Add the 95-episode sweep.")
     parser.add_argument("--repeat", type=int, default=5)
+    parser.add_argument("--readme", action="store_true", help="Write the table into README.md.")
     args = parser.parse_args()
     r = str(args.repeat)
     rows: list[tuple[str, str, str]] = []
@@ -143,15 +154,14 @@ def main() -> None:
             "this script",
         )
     )
-    grid = [run_grid() for _ in range(2)]
-    wall, grid_rows, _ = min(grid, key=lambda g: g[0])
-    ray_wall = run_grid(executor="ray")[0]
+    wall, grid_rows = min(quick_start_grid() for _ in range(2))
+    ray_wall, _ = quick_start_grid("--executor", "ray")
     rows.append(
         (
-            "the paper's driving grid (500 episodes, mock), whole command",
-            f"{wall:.1f} s ({len(grid_rows)} rows); with `--executor ray` "
+            "the quick-start grid (500 episodes, each replayed once more, mock), whole command",
+            f"{wall:.1f} s ({grid_rows} rows); with `--executor ray` "
             f"(a local Ray started for it): {ray_wall:.1f} s",
-            "`bench_compare.py`",
+            "this script",
         )
     )
     robot = bench_json("bench_robosuite.py", "--repeat", "2", "--split")
@@ -163,15 +173,6 @@ def main() -> None:
             "`bench_robosuite.py --split`",
         )
     )
-    if args.robosuite_sweep:
-        robot_sweep = bench_json("bench_robosuite.py", "--sweep")
-        rows.append(
-            (
-                "the two-block sweep (95 episodes, mock), whole command",
-                f"{robot_sweep['wall']:.0f} s",
-                "`bench_robosuite.py --sweep`",
-            )
-        )
     mock = MockBackend()
     interpreter.build_lexicon(FEATURES)
     requests = [InterpretationRequest(u, FEATURES, DPHI, DPHI * 0 + 1) for u in UTTERANCES]
@@ -204,15 +205,11 @@ def main() -> None:
             "this script",
         )
     )
-    load = os.getloadavg()[0]
-    print(f"Measured on {os.cpu_count()} cores, load average {load:.1f} at the end.\n")
-    print("| what | measured | script |")
-    print("|---|---|---|")
-    for what, measured, script in rows:
-        print(f"| {what} | {measured} | {script} |")
-    if args.robosuite_sweep:
-        print("\nThe two-block sweep's table (README, Results):\n")
-        print("\n".join(robot_sweep["table"]))
+    table = markdown_table(("what", "measured", "script"), rows)
+    print(f"Measured on {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end.")
+    print(table)
+    if args.readme:
+        replace_table("performance", table)
 
 
 if __name__ == "__main__":

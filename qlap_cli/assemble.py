@@ -10,7 +10,7 @@ from qlap_cli import plugins
 from qlap_cli.backends import LanguageBackend
 from qlap_cli.boundary import CheckedDomain, crash
 from qlap_cli.errors import PluginError, QlapError
-from qlap_cli.scenario import RuleCatalog, Scenario, load_scenario
+from qlap_cli.scenario import Overrides, RuleCatalog, Scenario, load_scenario
 from qlap_cli.updaters import Updater
 
 #: The scenario ``parse`` and ``run`` use when given none (``QLAP_DEFAULT_SCENARIO`` overrides).
@@ -50,9 +50,10 @@ def default_scenarios() -> list[str]:
     return [e.name for e in registry if e.plugin == owner and scenario(e.name).domain == domain]
 
 
-def scenario(spec: str | Path) -> Scenario:
-    """Load a scenario and check its domain is installed and has every listed feature, and its
-    ``learning:`` block against the installed rules."""
+def scenario(spec: str | Path, overrides: Overrides = ()) -> Scenario:
+    """Load a scenario (``overrides`` applied to its YAML first, see ``--set``) and check its
+    domain is installed and has every listed feature, and its ``learning:`` block against the
+    installed rules."""
     registry = plugins.domains()
 
     def features_of(name: str) -> tuple[str, ...] | None:
@@ -62,7 +63,10 @@ def scenario(spec: str | Path) -> Scenario:
             raise ValueError(str(err)) from None
 
     return load_scenario(
-        resolve_scenario_path(spec), domain_features=features_of, rules=rule_catalog()
+        resolve_scenario_path(spec),
+        domain_features=features_of,
+        rules=rule_catalog(),
+        overrides=overrides,
     )
 
 

@@ -9,6 +9,7 @@ import numpy as np
 from qlap_cli.boundary import rule_delta
 from qlap_cli.interpretation import Interpretation
 from qlap_cli.interpreter import Interpreter
+from qlap_cli.runner import NO_WORDS
 from qlap_cli.scenario import Scenario
 from qlap_cli.serialize import jsonable
 from qlap_cli.updaters import FULL, UpdateInputs, Updater
@@ -16,8 +17,9 @@ from qlap_cli.updaters import FULL, UpdateInputs, Updater
 
 def default_methods(rules: list[Updater]) -> list[Updater]:
     """The rules ``qlap parse`` shows unless told: every rule that uses the words or ΔΦ, but
-    not those that need a second, context-free reading (``no-context``): name them to see them."""
-    return [r for r in rules if (r.uses_language or r.uses_dphi) and r.context]
+    not those that need a second reading without ΔΦ or the weights (``no-context``,
+    ``no-context-reference``): name them to see them."""
+    return [r for r in rules if (r.uses_language or r.uses_dphi) and r.context and r.show_weights]
 
 
 def explain(
@@ -28,28 +30,56 @@ def explain(
     dphi: np.ndarray,
     weights: np.ndarray,
 ) -> dict[str, Any]:
-    """Interpret ``utterance`` with and (for rules that withhold it) without ΔΦ, then apply each
-    rule in ``updaters``. The result is plain JSON-ready data."""
+    """Interpret ``utterance`` as each rule's interpreter sees it (rules that withhold ΔΦ or the
+    weights get their own reading), then apply each rule in ``updaters``. The result is plain
+    JSON-ready data; ``withheld`` has one entry per reading that withheld something.
+
+    Silence (blank words) asks no model: as in ``qlap run``, every rule that uses language
+    falls back to the physical-only step at its own rate (``fallback`` says which and why).
+    """
     from qlap_updaters import rules
 
-    with_context = interpreter.interpret(utterance, dphi, weights, stages=FULL)
-    without_context: Interpretation | None = None
+    silent = not utterance.strip()
+    nothing = np.zeros(len(scn.feature_names))
+    readings: dict[tuple[bool, bool], Interpretation] = {}
+
+    def reading(context: bool, show_weights: bool) -> Interpretation:
+        key = (context, show_weights)
+        if key not in readings:
+            readings[key] = (
+                Interpretation(nothing, nothing, nothing, trace={"silent": True})
+                if silent
+                else interpreter.interpret(
+                    utterance,
+                    dphi if context else None,
+                    weights if show_weights else None,
+                    stages=FULL,
+                )
+            )
+        return readings[key]
+
+    with_context = reading(True, True)
     names = scn.feature_names
     delta: dict[str, dict[str, float]] = {}
+    shown_to: dict[tuple[bool, bool], list[str]] = {}
     for name, upd in updaters.items():
-        interp = with_context
-        if upd.uses_language and not upd.context:
-            if without_context is None:
-                without_context = interpreter.interpret(utterance, None, weights, stages=FULL)
-            interp = without_context
+        interp = None
+        if upd.uses_language:
+            interp = reading(upd.context, upd.show_weights)
+            shown_to.setdefault((upd.context, upd.show_weights), []).append(name)
         inputs = UpdateInputs(
             theta=weights,
             dphi=dphi,
-            interpretation=interp if upd.uses_language else None,
+            interpretation=interp,
             params=scn.learning,
             ground_truth=scn.ground_truth,
         )
-        delta[name] = dict(zip(names, map(float, rule_delta(upd, inputs, names, 0)), strict=True))
+        step = (
+            scn.learning.rate(upd.name) * dphi
+            if silent and upd.uses_language
+            else rule_delta(upd, inputs, names, 0)
+        )
+        delta[name] = dict(zip(names, map(float, step), strict=True))
     p = scn.learning
     w_phi, w_mu = rules.fusion_weights(
         with_context.gate,
@@ -76,6 +106,20 @@ def explain(
         "backend": dict(interpreter.backend.describe()),
         "trace": jsonable(with_context.trace),
     }
-    if without_context is not None:
-        out["no_context"] = without_context.as_dict(names)
+    out["silent"] = silent
+    if silent:
+        out["fallback"] = {
+            "methods": [n for n, u in updaters.items() if u.uses_language],
+            "reason": NO_WORDS,
+        }
+    out["withheld"] = [
+        {
+            "methods": methods,
+            "dphi_shown": context,
+            "weights_shown": show_weights,
+            **readings[(context, show_weights)].as_dict(names),
+        }
+        for (context, show_weights), methods in shown_to.items()
+        if not (context and show_weights)
+    ]
     return out

@@ -34,11 +34,12 @@ class Interpreter:
         self,
         utterance: str,
         dphi: np.ndarray | None,
-        weights: np.ndarray,
+        weights: np.ndarray | None,
         *,
         stages: str = FULL,
     ) -> Interpretation:
-        """Gate, confidence and shift for ``utterance``; ``dphi=None`` withholds the context.
+        """Gate, confidence and shift for ``utterance``; ``dphi=None`` withholds the physical
+        context and ``weights=None`` the current weights.
 
         With ``stages="attention"`` only LM_att is asked; confidence and shift are then zero.
         Raises :class:`~qlap_cli.errors.InterpretationError` on a reply that fails validation.
@@ -49,7 +50,7 @@ class Interpreter:
             utterance=utterance,
             features=self.features,
             dphi=None if dphi is None else np.asarray(dphi, dtype=float),
-            weights=np.asarray(weights, dtype=float),
+            weights=None if weights is None else np.asarray(weights, dtype=float),
             environment=self.environment,
         )
         attention = self.backend.attend(request)

@@ -65,6 +65,7 @@ def scaled(
         description=description or f"{rule.name} times {_factor_text(factor)}",
         uses_dphi=rule.uses_dphi,
         params=params,
+        show_weights=rule.show_weights,
     )
 
 
@@ -74,15 +75,15 @@ def blend(
     """Σ wᵢ·Δθᵢ over ``(rule, weight)`` pairs; a weight may be a declared :class:`Param`.
 
     The blend asks the language backend for what its neediest part needs; parts that use
-    language must agree on whether the interpreter sees ΔΦ.
+    language must agree on whether the interpreter sees ΔΦ and the current weights.
     """
     if not parts:
         raise ValueError("blend() needs at least one (rule, weight) pair")
     rules = [(_rule(r), w) for r, w in parts]
     talking = [r for r, _ in rules if r.uses_language]
-    if len({r.context for r in talking}) > 1:
+    if len({(r.context, r.show_weights) for r in talking}) > 1:
         raise ValueError(
-            f"blend '{name}': its parts disagree on showing ΔΦ to the interpreter "
+            f"blend '{name}': its parts disagree on showing ΔΦ or the weights to the interpreter "
             f"({', '.join(r.name for r in talking)})"
         )
     params: list[Param] = []
@@ -98,6 +99,7 @@ def blend(
         description=description or " + ".join(f"{_factor_text(w)}·{r.name}" for r, w in rules),
         uses_dphi=any(r.uses_dphi for r, _ in rules),
         params=tuple(params),
+        show_weights=talking[0].show_weights if talking else True,
     )
 
 

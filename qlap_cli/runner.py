@@ -24,8 +24,16 @@ import numpy as np
 
 from qlap_cli import boundary, metrics
 from qlap_cli.backends import LanguageBackend
-from qlap_cli.episode import Correction, Episode, Moment, Person, SimulatedExpert, run_episode
-from qlap_cli.errors import BackendError, InterpretationError
+from qlap_cli.episode import (
+    Bystander,
+    Correction,
+    Episode,
+    Moment,
+    Person,
+    SimulatedExpert,
+    run_episode,
+)
+from qlap_cli.errors import BackendError, ContractError, InterpretationError
 from qlap_cli.interpretation import Interpretation
 from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import Scenario
@@ -49,6 +57,7 @@ class RunResult:
     fallbacks: list[dict[str, Any]]
     wall_s: float
     regret: float | None = None
+    replay: dict[str, Any] | None = None
 
     @property
     def final_weights(self) -> np.ndarray:
@@ -102,12 +111,16 @@ class RunResult:
             "nmse": metrics.nmse(self.final_weights, truth),
             "nmse_mean": metrics.nmse_mean(self.final_weights, truth),
             "nmse_per_update": self.nmse_per_update,
+            "weight_errors": scn.weights_dict(metrics.weight_errors(self.final_weights, truth)),
+            "sign_flips": [names[i] for i in metrics.sign_flips(self.final_weights, truth)],
             "interpretations": jsonable(self.interpretations),
             "fallbacks": self.fallbacks,
             "wall_s": round(self.wall_s, 4),
         }
         if self.regret is not None:
             out["regret"] = self.regret
+        if self.replay is not None:
+            out["replay"] = self.replay
         return out
 
     def trace_rows(self) -> list[dict[str, Any]]:
@@ -137,6 +150,9 @@ class Update:
     fallback: dict[str, Any] | None
 
 
+#: Why a rule that uses language took the physical-only step for a silent correction.
+NO_WORDS = "no words came with this correction"
+
 #: Reads a correction's words for a rule: ``interpret(correction, theta, updater)``.
 Interpret = Callable[[Correction, np.ndarray, Updater], Interpretation]
 
@@ -146,7 +162,8 @@ def interpreter_reader(interpreter: Interpreter) -> Interpret:
 
     def interpret(correction: Correction, theta: np.ndarray, updater: Updater) -> Interpretation:
         dphi = correction.dphi if updater.context else None
-        return interpreter.interpret(correction.words, dphi, theta, stages=updater.language)
+        weights = theta if updater.show_weights else None
+        return interpreter.interpret(correction.words, dphi, weights, stages=updater.language)
 
     return interpret
 
@@ -173,7 +190,7 @@ def apply_rule(
         if interpret is None:
             raise ValueError(f"updater '{updater.name}' needs a language backend")
         if not (correction.words or "").strip():
-            reason = "no words came with this correction"
+            reason = NO_WORDS
         else:
             try:
                 interp = interpret(correction, theta, updater)
@@ -228,7 +245,9 @@ def run(
     if updater.uses_language and backend is None:
         raise ValueError(f"updater '{updater.name}' needs a language backend")
     seed = scn.seed if seed is None else seed
-    words = (utterance or scn.utterance) if updater.uses_language and person is None else None
+    # An explicit "" is silence, never the scenario's default words.
+    words = scn.utterance if utterance is None else utterance
+    words = words if updater.uses_language and person is None else None
     if person is None:
         person = SimulatedExpert(
             domain, scn.demonstrator, scn.episode.windows, scn.episode.steps, words
@@ -280,4 +299,90 @@ def with_regret(result: RunResult, oracle: RunResult) -> RunResult:
     result.regret = metrics.regret(
         result.scenario.ground_truth, oracle.episode.features, result.episode.features
     )
+    return result
+
+
+#: Held-out replay seeds come from a generator of their own, apart from the authors' sweep seeds.
+HELD_OUT_SEED_BASE = 2718
+
+
+def held_out_seeds(n: int, seed: int) -> list[int]:
+    """``n`` seeds the learner never saw: the same fixed sequence for every episode (so θ*'s
+    replays can be shared), skipping the episode's own ``seed``."""
+    pool = np.random.RandomState(HELD_OUT_SEED_BASE).randint(0, 10**9, n + 1)
+    return [int(s) for s in pool if s != seed][:n]
+
+
+def replay_return(
+    scn: Scenario,
+    domain: Any,
+    weights: np.ndarray,
+    seed: int,
+    progress: Callable[[int], None] | None = None,
+) -> float:
+    """θ*·ΣΦ of a fresh episode on ``seed`` in which nobody corrects the robot and it plans
+    with the fixed ``weights`` throughout."""
+
+    def no_update(correction: Correction, theta: np.ndarray) -> np.ndarray:
+        raise AssertionError("a bystander never corrects")
+
+    episode = run_episode(
+        domain,
+        seed=seed,
+        initial_weights=weights,
+        steps=scn.episode.steps,
+        person=Bystander(),
+        update=no_update,
+        progress=progress,
+    )
+    return metrics.episode_return(scn.ground_truth, episode.features)
+
+
+def with_replay(
+    result: RunResult,
+    domain: Any,
+    *,
+    held_out: int = 0,
+    oracle_return: Callable[[int], float] | None = None,
+    progress: Callable[[int], None] | None = None,
+) -> RunResult:
+    """``result`` with its behaviour metric: the final weights replayed without corrections on
+    the episode's seed (and on ``held_out`` other seeds), scored with θ*, against θ* replayed
+    the same way. ``oracle_return(seed)`` gives θ*'s replay return (computed here unless given,
+    e.g. from a cache); weights equal to θ* reuse it, so the oracle's regret is exactly 0.
+    A domain that cannot plan with the weights leaves ``replay`` with only its ``error``."""
+    scn = result.scenario
+    truth = scn.ground_truth
+    final = result.final_weights
+    if oracle_return is None:
+
+        def oracle_return(seed: int) -> float:
+            return replay_return(scn, domain, truth, seed, progress)
+
+    def replay(seed: int) -> dict[str, float]:
+        best = oracle_return(seed)
+        got = (
+            best
+            if np.array_equal(final, truth)
+            else replay_return(scn, domain, final, seed, progress)
+        )
+        return {"return": got, "oracle_return": best, "regret": best - got}
+
+    try:
+        result.replay = {"seed": result.seed, **replay(result.seed)}
+        if held_out:
+            seeds = held_out_seeds(held_out, result.seed)
+            each = [replay(s) for s in seeds]
+            result.replay["held_out"] = {
+                "seeds": seeds,
+                **{
+                    k: float(np.mean([e[k] for e in each]))
+                    for k in ("return", "oracle_return", "regret")
+                },
+                "per_seed": [{"seed": s, **e} for s, e in zip(seeds, each, strict=True)],
+            }
+    except ContractError as err:
+        # The domain cannot plan with these weights (θ* at the float limit, say): the episode
+        # stands; only its behaviour is not measured.
+        result.replay = {"seed": result.seed, "error": str(err)}
     return result

@@ -77,7 +77,8 @@ class Updater:
 
     ``language`` says which interpretation stages it needs (``none``, ``attention`` for the gate
     only, ``full`` for gate, confidence and shift); ``context`` is False when the interpreter
-    must not see ΔΦ (the paper's No-Context baseline); ``uses_dphi`` is False for rules whose
+    must not see ΔΦ and ``show_weights`` False when it must not see the current weights (the
+    paper's No-Context baseline withholds both); ``uses_dphi`` is False for rules whose
     ``delta`` never reads ΔΦ (``qlap parse`` leaves out rules that use neither ΔΦ nor words);
     ``params`` declares the rule's own ``learning:`` parameters. ``delta`` returns Δθ.
     """
@@ -89,6 +90,7 @@ class Updater:
     description: str = ""
     uses_dphi: bool = True
     params: tuple[Param, ...] = ()
+    show_weights: bool = True
 
     def __post_init__(self) -> None:
         if self.language not in LANGUAGE_NEEDS:

@@ -6,8 +6,10 @@ import sys
 
 import numpy as np
 import pytest
+import yaml
 from typer.testing import CliRunner
 
+from qlap_cli import assemble
 from qlap_cli.cli import app
 
 runner = CliRunner()
@@ -107,17 +109,20 @@ def test_weights_default_to_the_initial_ones_and_can_be_set():
 
 def test_the_rules_shown_by_default_and_on_request():
     out = parse_json("Be careful.")
-    # Every rule that uses the words or ΔΦ; oracle uses neither, no-context only when named.
+    # Every rule that uses the words or ΔΦ; oracle uses neither, and the rules that read the
+    # words again without ΔΦ (no-context, no-context-reference) only when named.
     assert list(out["delta"]) == [
         "phri",
         "masked",
         "language-only",
         "quicklap",
         "quicklap-reference",
+        "language-only-reference",
     ]
-    assert "no_context" not in out
+    assert out["withheld"] == []
     out = parse_json("Be careful.", "--methods", "no-context,phri")
-    assert list(out["delta"]) == ["no-context", "phri"] and "no_context" in out
+    assert list(out["delta"]) == ["no-context", "phri"]
+    assert [w["methods"] for w in out["withheld"]] == [["no-context"]]
 
 
 def test_table_output_names_every_feature():
@@ -173,3 +178,75 @@ def test_parse_with_mock_imports_no_simulator_or_llm_client():
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.strip() == "[]"
+
+
+def test_language_only_stays_within_the_cap_and_the_reference_rules_do_not():
+    # ΔΦ_cone = 0: the cap allows no shift at all, whatever the words say.
+    every = "language-only,quicklap,no-context,language-only-reference,quicklap-reference,"
+    every += "no-context-reference"
+    out = parse_json("Steer clear of the cone.", "--dphi", "cone_distance=0", "--methods", every)
+    assert out["mu"]["cone_distance"] == 6.0 and out["mu_capped"]["cone_distance"] == 0.0
+    for rule in ("language-only", "quicklap", "no-context"):
+        assert out["delta"][rule]["cone_distance"] == 0.0
+    # The authors' code applies the raw μ through its 0/1 gate: 0.9826 · 6 = 5.895.
+    for rule in ("language-only-reference", "quicklap-reference", "no-context-reference"):
+        assert out["delta"][rule]["cone_distance"] == pytest.approx(5.895, abs=1e-3)
+    # With ΔΦ_cone = 2.1 the cap is 10.5 > 6, so language-only is w_μ·μ.
+    out = parse_json("Steer clear of the cone.")
+    expected = out["w_mu"]["cone_distance"] * out["mu"]["cone_distance"]
+    assert out["delta"]["language-only"]["cone_distance"] == pytest.approx(expected, rel=1e-12)
+
+
+def _scenario_file(tmp_path, edit):
+    raw = yaml.safe_load(assemble.resolve_scenario_path("driving/c").read_text())
+    edit(raw["learning"])
+    path = tmp_path / "c.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    return str(path)
+
+
+@pytest.mark.parametrize(
+    ("edit", "rate"),
+    [
+        (lambda lrn: lrn.update(alpha=2.0), 2.0),
+        (lambda lrn: lrn.update(alpha=2.0, lr={"masked": 0.5}), 0.5),
+    ],
+)
+def test_masked_steps_at_alpha_unless_it_has_a_rate_of_its_own(tmp_path, edit, rate):
+    path = _scenario_file(tmp_path, edit)
+    result = parse("Steer clear of the cone.", "--scenario", path, *C_CORRECTION, "--json")
+    assert result.exit_code == 0, result.output
+    out = json.loads(result.stdout)
+    assert out["delta"]["masked"]["cone_distance"] == pytest.approx(rate * (1 + 1e-6) * 2.1)
+    assert out["delta"]["masked"]["lane_alignment"] == pytest.approx(rate * 1e-6 * -0.8)
+
+
+def test_no_context_reads_without_dphi_or_weights_and_its_reference_keeps_the_weights():
+    out = parse_json("Be careful.", "--methods", "quicklap,no-context,no-context-reference")
+    withheld = {tuple(w["methods"]): w for w in out["withheld"]}
+    assert set(withheld) == {("no-context",), ("no-context-reference",)}
+    assert withheld[("no-context",)]["dphi_shown"] is False
+    assert withheld[("no-context",)]["weights_shown"] is False
+    assert withheld[("no-context-reference",)]["weights_shown"] is True
+    # Without ΔΦ the mock cannot ground "Be careful." in the cone: it spreads thinly.
+    assert (
+        withheld[("no-context",)]["confidence"]["cone_distance"]
+        < out["confidence"]["cone_distance"]
+    )
+
+
+def test_silence_falls_back_to_the_physical_step_as_run_does():
+    out = parse_json("")
+    assert out["silent"] is True and out["trace"] == {"silent": True}
+    assert set(out["gate"].values()) == set(out["mu"].values()) == {0.0}
+    assert out["fallback"]["reason"] == "no words came with this correction"
+    assert "phri" not in out["fallback"]["methods"] and "quicklap" in out["fallback"]["methods"]
+    # pHRI at its own rate (0.5 in C); every language rule at α = 1, as qlap run falls back.
+    assert out["delta"]["phri"]["cone_distance"] == pytest.approx(1.05)
+    for rule in ("masked", "language-only", "quicklap"):
+        assert out["delta"][rule] == out["dphi"]
+    table = parse("", "--scenario", "driving/c", *C_CORRECTION)
+    assert table.exit_code == 0 and "(silence)" in table.stdout
+    assert "fall back to the physical-only step" in table.stdout
+    missing = parse("--scenario", "driving/c")
+    assert missing.exit_code == 1 and "'' for a silent correction" in missing.stderr

@@ -149,6 +149,24 @@ CacheOpt = Annotated[
     typer.Option("--cache", help="Directory of cached model replies (default: user cache dir)."),
 ]
 NoCacheOpt = Annotated[bool, typer.Option("--no-cache", help="Neither read nor write the cache.")]
+RegretOpt = Annotated[
+    bool,
+    typer.Option(
+        "--regret", help="Also run the oracle's episode and report the in-episode regret."
+    ),
+]
+TuneByOpt = Annotated[
+    str,
+    typer.Option("--tune-by", help="What 'best setting' minimises: nmse or replay_regret."),
+]
+ReplaySeedsOpt = Annotated[
+    int,
+    typer.Option(
+        "--replay-seeds",
+        min=0,
+        help="Also replay the final weights, without corrections, on N held-out seeds.",
+    ),
+]
 OfflineOpt = Annotated[
     bool, typer.Option("--offline", help="Answer only from the cache; a miss is an error.")
 ]

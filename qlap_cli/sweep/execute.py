@@ -65,7 +65,7 @@ def sweep(
     rows = dict(existing)
     if todo:
         executor = make_executor(len(todo))
-        writer = ResultsWriter(path)
+        writer = ResultsWriter(path, lambda: _ordered(rows, jobs))
         pending: set[Future] = set()
         by_future: dict[Future, Job] = {}
         waiting = iter(todo)
@@ -85,14 +85,14 @@ def sweep(
                     job = by_future.pop(future)
                     new_rows = future.result()
                     rows.update({row_key(r): r for r in new_rows})
-                    writer.offer(lambda: _ordered(rows, jobs))
+                    writer.add(new_rows)
                     if on_done is not None:
                         on_done(job, new_rows)
         except BaseException:
             stop(executor)
             raise
         finally:
-            writer.flush()
+            writer.close()
         executor.shutdown()
     planned = {k for j in jobs for k in job_keys(j)}
     return SweepOutcome(

@@ -1,5 +1,6 @@
-"""``results.csv``: one row per (scenario, method, utterance, seed), rewritten atomically so an
-interrupted sweep always leaves a valid file.
+"""``results.csv``: one row per (scenario, method, overrides, utterance, seed), each finished
+job's rows appended at once and the whole file rewritten atomically when its columns change
+and at the end, so an interrupted sweep leaves every finished episode on disk.
 
 A file edited or damaged by hand is read as far as it can be trusted: a line with more or fewer
 fields than the header (a truncated last line, a stray comma) is left out with a warning, so its
@@ -9,7 +10,7 @@ episode runs again instead of turning into a junk row.
 from __future__ import annotations
 
 import csv
-import time
+import io
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -18,13 +19,25 @@ from qlap_cli.errors import QlapError
 from qlap_cli.sweep.plan import Job
 
 RESULTS = "results.csv"
-KEY_COLUMNS = ("scenario", "method", "utterance", "seed")
-TEXT_COLUMNS = (*KEY_COLUMNS, "status", "error", "fallback_reasons", "fingerprint")
+KEY_COLUMNS = ("scenario", "method", "overrides", "utterance", "seed")
+# Files written before sweeps had axes have no overrides column: those rows have none.
+REQUIRED_COLUMNS = ("scenario", "method", "utterance", "seed")
+TEXT_COLUMNS = (
+    *KEY_COLUMNS,
+    "status",
+    "error",
+    "fallback_reasons",
+    "flipped_features",
+    "replay_error",
+    "fingerprint",
+)
 
 
 def result_columns(data: dict[str, Any], wall_s: float) -> dict[str, Any]:
     """The result columns of one finished episode, from its run result contract (a result
-    written before results had a status counts as ``ok``)."""
+    written before results had a status counts as ``ok``; one written before a measure
+    existed simply lacks its columns)."""
+    flipped = data.get("sign_flips")
     return {
         "status": data.get("status", "ok"),
         "error": data.get("error", ""),
@@ -32,19 +45,41 @@ def result_columns(data: dict[str, Any], wall_s: float) -> dict[str, Any]:
         "nmse_mean": data["nmse_mean"],
         **{f"nmse_after_{i + 1}": x for i, x in enumerate(data["nmse_per_update"])},
         "regret": data.get("regret", ""),
+        **replay_columns(data.get("replay")),
+        **({} if flipped is None else {"sign_flips": len(flipped)}),
+        **({} if flipped is None else {"flipped_features": " ".join(flipped)}),
         "fallbacks": len(data["fallbacks"]),
         "fallback_reasons": " | ".join(f["reason"] for f in data["fallbacks"]),
         "wall_s": wall_s,
         **{f"w_{k}": v for k, v in data["final_weights"].items()},
+        **{f"err_{k}": v for k, v in data.get("weight_errors", {}).items()},
     }
 
 
+def replay_columns(replay: dict[str, Any] | None) -> dict[str, float]:
+    """The replay's numbers as columns (same seed, and held-out seeds if any)."""
+    if replay is None:
+        return {}
+    if "error" in replay:
+        return {"replay_error": replay["error"]}
+    out = {
+        "replay_return": replay["return"],
+        "replay_oracle_return": replay["oracle_return"],
+        "replay_regret": replay["regret"],
+    }
+    held = replay.get("held_out")
+    if held:
+        out["replay_regret_held_out"] = held["regret"]
+        out["replay_return_held_out"] = held["return"]
+    return out
+
+
 def row_key(row: dict[str, Any]) -> tuple[str, ...]:
-    return tuple(str(row[k]) for k in KEY_COLUMNS)
+    return tuple(str(row.get(k) or "") for k in KEY_COLUMNS)
 
 
 def job_keys(job: Job) -> list[tuple[str, ...]]:
-    return [(job.scenario, job.method, u, str(job.seed)) for u in job.reported_under]
+    return [(job.scenario, job.method, job.overrides, u, str(job.seed)) for u in job.reported_under]
 
 
 def read_results(path: Path, *, warn: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
@@ -63,23 +98,27 @@ def read_results(path: Path, *, warn: Callable[[str], None] | None = None) -> li
         raise QlapError(
             f"{path}: cannot read the results ({err}); move it away to start afresh"
         ) from None
-    if header and not set(KEY_COLUMNS) <= set(header):
-        raise QlapError(f"{path}: is not a qlap results file (no {', '.join(KEY_COLUMNS)} columns)")
-    rows = []
+    if header and not set(REQUIRED_COLUMNS) <= set(header):
+        raise QlapError(
+            f"{path}: is not a qlap results file (no {', '.join(REQUIRED_COLUMNS)} columns)"
+        )
+    latest: dict[tuple[str, ...], dict[str, Any]] = {}
     for line, fields in lines:
         row = dict(zip(header, fields, strict=False))
         problem = None
         if len(fields) != len(header):
             problem = f"has {len(fields)} fields where the header has {len(header)}"
-        elif not all(row[k] for k in KEY_COLUMNS):
-            problem = f"has an empty {'/'.join(k for k in KEY_COLUMNS if not row[k])}"
+        elif not all(row[k] for k in REQUIRED_COLUMNS):
+            problem = f"has an empty {'/'.join(k for k in REQUIRED_COLUMNS if not row[k])}"
         if problem is not None:
             if warn is not None:
                 warn(f"{path}: line {line} {problem}; left out, so its episode runs again")
             continue
         # Keys and labels stay text (an utterance or a fingerprint may look like a number).
-        rows.append({k: (v if k in TEXT_COLUMNS else _number(v)) for k, v in row.items()})
-    return rows
+        parsed = {k: (v if k in TEXT_COLUMNS else _number(v)) for k, v in row.items()}
+        # A sweep appends a rerun's rows after the ones they replace (ResultsWriter).
+        latest[row_key(parsed)] = parsed
+    return list(latest.values())
 
 
 def _number(text: str | None) -> Any:
@@ -93,41 +132,55 @@ def _number(text: str | None) -> Any:
     return int(value) if value.is_integer() and "." not in text and "e" not in text else value
 
 
-def write_results(path: Path, rows: Iterable[dict[str, Any]]) -> None:
+def write_results(path: Path, rows: Iterable[dict[str, Any]]) -> list[str]:
+    """Write ``rows`` to ``path`` atomically; the file's columns come back."""
     from qlap_cli.outputs import atomic_write_text, csv_text
 
     rows = list(rows)
-    columns: dict[str, None] = dict.fromkeys([*KEY_COLUMNS, "status", "error", "nmse", "nmse_mean"])
+    columns: dict[str, None] = dict.fromkeys(
+        [*KEY_COLUMNS, "status", "error", "nmse", "nmse_mean", "replay_regret"]
+    )
     for row in rows:
         columns.update(dict.fromkeys(row))
     table = [{c: row.get(c, "") for c in columns} for row in rows]
     atomic_write_text(path, csv_text(table))
+    return list(columns)
 
 
 class ResultsWriter:
-    """Rewrites results.csv as a sweep goes: at once for the first rows, then at most every
-    ``interval`` seconds (or ten times as long as a rewrite takes, on a long sweep), and on
-    :meth:`flush`. Rewriting the whole file after each of thousands of episodes would cost
-    more than the episodes; a killed sweep loses at most the last interval, which a rerun
-    runs again."""
+    """results.csv as a sweep goes: every finished job's rows on disk as soon as it ends.
 
-    def __init__(self, path: Path, interval: float = 1.0) -> None:
+    The first write, and a row with a column the file lacks, rewrite the whole file
+    atomically; other rows are appended, one write each, since rewriting the file after each
+    of thousands of episodes would cost more than the episodes. :meth:`close` rewrites it once
+    more in plan order, each row once (a rerun's rows replace the ones it reran). ``ordered``
+    gives every row to write, in plan order.
+    """
+
+    def __init__(self, path: Path, ordered: Callable[[], Iterable[dict[str, Any]]]) -> None:
         self.path = path
-        self.interval = interval
-        self._due = 0.0
-        self._pending: Callable[[], Iterable[dict[str, Any]]] | None = None
+        self._ordered = ordered
+        self._columns: list[str] | None = None
+        self._appended = False
 
-    def offer(self, rows: Callable[[], Iterable[dict[str, Any]]]) -> None:
-        """Note that the rows (computed by ``rows()`` when written) changed; write if due."""
-        self._pending = rows
-        if time.monotonic() >= self._due:
-            self.flush()
-
-    def flush(self) -> None:
-        if self._pending is None:
+    def add(self, rows: list[dict[str, Any]]) -> None:
+        """Put a finished job's ``rows`` (already among ``ordered()``) on disk."""
+        if self._columns is None or not set().union(*rows) <= set(self._columns):
+            self._rewrite()
             return
-        started = time.monotonic()
-        write_results(self.path, self._pending())
-        self._pending = None
-        now = time.monotonic()
-        self._due = now + max(self.interval, 10 * (now - started))
+        from qlap_cli import keys
+
+        buffer = io.StringIO()
+        writer = csv.writer(buffer, lineterminator="\n")
+        writer.writerows([row.get(c, "") for c in self._columns] for row in rows)
+        with self.path.open("a", encoding="utf-8", errors="backslashreplace", newline="") as out:
+            out.write(keys.scrub(buffer.getvalue()))
+        self._appended = True
+
+    def close(self) -> None:
+        if self._appended:
+            self._rewrite()
+
+    def _rewrite(self) -> None:
+        self._columns = write_results(self.path, self._ordered())
+        self._appended = False

@@ -60,8 +60,11 @@ def best_wall(cmd: Sequence[str], repeat: int) -> float:
 
 
 def ms_range(values: Sequence[float]) -> str:
-    lo, hi = min(values) * 1e3, max(values) * 1e3
-    return f"{lo:.0f}–{hi:.0f} ms" if lo < 1000 else f"{lo / 1e3:.2f}–{hi / 1e3:.2f} s"
+    """``8–10 ms`` (``9 ms`` when both ends round alike), in seconds from one second up."""
+    lo, hi = min(values), max(values)
+    ends = [f"{v * 1e3:.0f}" for v in (lo, hi)] if lo < 1 else [f"{v:.2f}" for v in (lo, hi)]
+    unit = "ms" if lo < 1 else "s"
+    return f"{ends[0]} {unit}" if ends[0] == ends[1] else f"{ends[0]}–{ends[1]} {unit}"
 
 
 def shares(split: dict, top: int = 5) -> str:

@@ -6,7 +6,7 @@ from importlib.resources import files
 from pathlib import Path
 from typing import Any
 
-from qlap_cli import plugins
+from qlap_cli import humans, plugins
 from qlap_cli.backends import LanguageBackend
 from qlap_cli.errors import PluginError, QlapError
 from qlap_cli.scenario import Scenario, load_scenario
@@ -32,7 +32,8 @@ def builtin_scenarios() -> list[str]:
 
 
 def scenario(spec: str | Path) -> Scenario:
-    """Load a scenario and check its domain is installed and has every listed feature."""
+    """Load a scenario and check its domain is installed and has every listed feature, and
+    its ``human:`` block against the registered human models."""
     registry = plugins.domains()
 
     def features_of(name: str) -> tuple[str, ...] | None:
@@ -41,7 +42,8 @@ def scenario(spec: str | Path) -> Scenario:
             raise ValueError(f"unknown domain '{name}'; choose from {choices}")
         return registry.get(name).meta.get("features")
 
-    return load_scenario(resolve_scenario_path(spec), domain_features=features_of)
+    scn = load_scenario(resolve_scenario_path(spec), domain_features=features_of)
+    return humans.scenario_human(scn)
 
 
 def domain(scn: Scenario) -> Any:

@@ -18,6 +18,9 @@ class Domain(Protocol):
 
     ``role`` is ``"robot"`` for the learner's planner and ``"expert"`` for the simulated
     human's; a domain may keep separate planner state (caches, warm starts) per role.
+
+    Optionally, ``control_scale`` (an array, one number per control) says how large a full
+    control is; the ``noisy`` human sizes its noise by it.
     """
 
     feature_names: tuple[str, ...]

@@ -58,8 +58,13 @@ class SimulatedExpert:
         check_windows(windows, steps)
         self.domain = domain
         self.weights = np.array(weights, dtype=float)
+        self.windows = tuple((int(a), int(b)) for a, b in windows)
         self.utterance = utterance
-        self._window_at = {k: i for i, (a, b) in enumerate(windows) for k in range(a, b + 1)}
+        self._window_at = {k: i for i, (a, b) in enumerate(self.windows) for k in range(a, b + 1)}
+
+    def window(self, step: int) -> int | None:
+        """The index of the window ``step`` lies in, or ``None`` outside every window."""
+        return self._window_at.get(step)
 
     def act(self, step: int, world: Any) -> np.ndarray | None:
         if step not in self._window_at:

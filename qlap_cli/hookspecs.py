@@ -39,5 +39,14 @@ def register_updaters(register):
 
 
 @hookspec
+def register_humans(register):
+    """Register simulated human models.
+
+    ``register(name, model, *, description="")``: ``model`` is a
+    :class:`qlap_cli.humans.HumanModel` or a ``"module:attr"`` string naming one.
+    """
+
+
+@hookspec
 def register_commands(app):
     """Add commands to the ``qlap`` typer app (``@app.command()`` or ``app.add_typer``)."""

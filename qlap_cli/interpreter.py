@@ -32,7 +32,7 @@ class Interpreter:
 
     def interpret(
         self,
-        utterance: str,
+        utterance: str | None,
         dphi: np.ndarray | None,
         weights: np.ndarray,
         *,
@@ -41,10 +41,13 @@ class Interpreter:
         """Gate, confidence and shift for ``utterance``; ``dphi=None`` withholds the context.
 
         With ``stages="attention"`` only LM_att is asked; confidence and shift are then zero.
+        Silence (``utterance=None``) asks no model: see :func:`silence`.
         Raises :class:`~qlap_cli.errors.InterpretationError` on a reply that fails validation.
         """
         if stages not in (ATTENTION, FULL):
             raise ValueError(f"stages must be {ATTENTION!r} or {FULL!r}")
+        if utterance is None:
+            return silence(len(self.names))
         request = InterpretationRequest(
             utterance=utterance,
             features=self.features,
@@ -70,6 +73,20 @@ class Interpreter:
         )
         trace["preference"] = dict(preference.trace)
         return Interpretation(gate=gate, confidence=confidence, mu=mu, trace=trace)
+
+
+def silence(n: int) -> Interpretation:
+    """What a correction without words says: every feature may matter (gate 1), nothing is
+    asked for (μ 0) and nothing is said with any confidence (m 0).
+
+    The physical correction is then in charge: QuickLAP's step becomes w_φΔΦ with
+    w_φ = σ²/(σ²/(α(1 + ε_prior)) + 1) ≈ α (σ² = k²/ε_var^p, 1.44·10⁶ at the defaults), the
+    authors' reference rule likewise, masked pHRI becomes lr(1 + ε_prior)ΔΦ, and the rules
+    without a physical term (language-only, no-context) leave the weights where they are.
+    """
+    ones = np.ones(n)
+    zeros = np.zeros(n)
+    return Interpretation(gate=ones, confidence=zeros, mu=zeros.copy(), trace={"silence": True})
 
 
 def _plain(value):

@@ -17,6 +17,7 @@ from qlap_cli.registry import Entry, Registry
 # see the module twice and refuse it).
 DEFAULT_PLUGINS = (
     "qlap_updaters",
+    "qlap_humans",
     "qlap_mock",
     "qlap_driving",
     "qlap_litellm",
@@ -89,6 +90,10 @@ def updaters() -> Registry:
     return _collect("register_updaters", "updater", ())
 
 
+def humans() -> Registry:
+    return _collect("register_humans", "human model", ())
+
+
 def plugin_summaries() -> list[dict[str, Any]]:
     """Every plugin with the hooks it implements and the names it registered."""
     load_plugins()
@@ -97,6 +102,7 @@ def plugin_summaries() -> list[dict[str, Any]]:
         ("domains", domains()),
         ("backends", backends()),
         ("updaters", updaters()),
+        ("humans", humans()),
     ):
         for entry in registry:
             registered.setdefault(entry.plugin, {}).setdefault(label, []).append(entry.name)
@@ -115,7 +121,7 @@ def plugin_summaries() -> list[dict[str, Any]]:
                 "hooks": hooks,
                 **{
                     k: registered.get(name, {}).get(k, [])
-                    for k in ("domains", "backends", "updaters")
+                    for k in ("domains", "backends", "updaters", "humans")
                 },
             }
         )

@@ -9,17 +9,17 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from qlap_cli import metrics
+from qlap_cli import humans, metrics
 from qlap_cli.backends import LanguageBackend
-from qlap_cli.episode import Correction, Episode, Person, SimulatedExpert, run_episode
+from qlap_cli.episode import Correction, Episode, Person, run_episode
 from qlap_cli.errors import BackendError, InterpretationError
 from qlap_cli.interpreter import Interpreter
-from qlap_cli.scenario import Scenario
+from qlap_cli.scenario import HumanSpec, Scenario
 from qlap_cli.serialize import jsonable
 from qlap_cli.updaters import UpdateInputs, Updater
 
@@ -38,6 +38,7 @@ class RunResult:
     fallbacks: list[dict[str, Any]]
     wall_s: float
     regret: float | None = None
+    human: dict[str, Any] = field(default_factory=lambda: {"name": "expert"})
 
     @property
     def final_weights(self) -> np.ndarray:
@@ -59,6 +60,7 @@ class RunResult:
             "method": self.method,
             "backend": self.backend,
             "utterance": self.utterance,
+            "human": dict(self.human),
             "seed": self.seed,
             "features": list(names),
             "weights_initial": scn.weights_dict(scn.initial_weights),
@@ -103,21 +105,29 @@ def run(
     utterance: str | None = None,
     seed: int | None = None,
     person: Person | None = None,
+    human: HumanSpec | None = None,
     progress: Callable[[int], None] | None = None,
 ) -> RunResult:
     """Run one episode of ``scn`` on ``domain`` learning with ``updater``.
 
     ``backend`` may be ``None`` only for rules that use no language. ``person`` corrects the
-    robot; by default the scenario's simulated expert, in its windows, saying ``utterance``.
+    robot; by default the simulated human ``human`` (else the scenario's ``human:``, else the
+    paper's expert) is built for this seed, saying ``utterance`` unless it chooses its own words.
     """
     if updater.uses_language and backend is None:
         raise ValueError(f"updater '{updater.name}' needs a language backend")
     seed = scn.seed if seed is None else seed
     words = (utterance or scn.utterance) if updater.uses_language else None
     if person is None:
-        person = SimulatedExpert(
-            domain, scn.demonstrator, scn.episode.windows, scn.episode.steps, words
+        spec = humans.resolve(
+            human or scn.human, scn, lambda key, msg: scn.error(f"human.{key}", msg)
         )
+        if humans.model(spec.name).own_words:
+            words = None
+        person = humans.build(spec, scn, domain, seed=seed, utterance=words)
+        described = spec.as_dict()
+    else:
+        described = human.as_dict() if human is not None else {"name": type(person).__name__}
     interpreter = (
         Interpreter(backend, scn.features, scn.environment) if updater.uses_language else None
     )
@@ -186,6 +196,7 @@ def run(
         interpretations=interpretations,
         fallbacks=fallbacks,
         wall_s=time.perf_counter() - started,
+        human=described,
     )
 
 

@@ -36,6 +36,7 @@ TOP_LEVEL_KEYS = {
     "episode": "steps and intervention windows",
     "llm": "language backend settings",
     "simulation": "domain-specific simulation settings",
+    "human": "the simulated person who corrects the robot: a model name, or name and parameters",
     "notes": "free text",
 }
 FEATURE_KEYS = ("name", "description", "words", "hazard")
@@ -100,6 +101,25 @@ class LLMSpec:
 
 
 @dataclass(frozen=True)
+class HumanSpec:
+    """Which simulated person corrects the robot (a model registered through
+    ``register_humans``) and its parameters, as the ``human:`` block or ``--human`` gives them."""
+
+    name: str = "expert"
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.name, **self.params}
+
+    @property
+    def label(self) -> str:
+        """``noisy`` or ``noisy(sigma=0.5)``: the model and any parameter set by hand."""
+        if not self.params:
+            return self.name
+        return f"{self.name}({', '.join(f'{k}={v}' for k, v in self.params.items())})"
+
+
+@dataclass(frozen=True)
 class Scenario:
     path: Path | None
     name: str
@@ -117,6 +137,7 @@ class Scenario:
     episode: EpisodeSpec
     llm: LLMSpec
     simulation: Mapping[str, Any]
+    human: HumanSpec = field(default_factory=HumanSpec)
 
     @property
     def feature_names(self) -> tuple[str, ...]:
@@ -207,6 +228,7 @@ def parse_scenario(
         episode=episode,
         llm=v.llm(top.get("llm", {})),
         simulation=simulation,
+        human=v.human(top.get("human", "expert")),
     )
 
 
@@ -308,6 +330,27 @@ class _Validator(FieldReader):
                 raise self.error(where, "must start after the previous window's update step")
             windows.append((start, end))
         return EpisodeSpec(steps=steps, windows=tuple(windows))
+
+    def human(self, value: Any) -> HumanSpec:
+        """``expert`` or ``{name: noisy, sigma: 0.5}``; the model's own parameters are checked
+        against the registered model when the scenario is assembled (qlap_cli.humans)."""
+        if isinstance(value, str):
+            return HumanSpec(name=value)
+        if not isinstance(value, Mapping):
+            raise self.error(
+                "human",
+                f"must be a human model's name (e.g. noisy) or a mapping with its name and "
+                f"parameters, not {describe(value)}",
+            )
+        name = self.string(self.required(value, "name", "human"), "human.name")
+        params = {}
+        for key, item in value.items():
+            if key == "name":
+                continue
+            if isinstance(item, Mapping | list):
+                raise self.error(f"human.{key}", f"must be a number or text, not {describe(item)}")
+            params[str(key)] = item
+        return HumanSpec(name=name, params=params)
 
     def llm(self, value: Any) -> LLMSpec:
         value = self.mapping(value, "llm", LLM_KEYS)

@@ -63,6 +63,11 @@ class DrivingDomain:
         config = parse_world(scenario.simulation, scenario.feature_names, scenario.error)
         return cls(config, scenario.feature_names)
 
+    @property
+    def control_scale(self) -> np.ndarray:
+        """The size of a full control (acceleration, turn rate): the planner's bound."""
+        return np.full(2, self.config.planner.control_bound)
+
     def layout(self, seed: int) -> Layout:
         """The geometry of an episode with ``seed`` (for drawing, or to inspect the jitter)."""
         cfg = self.config

@@ -93,6 +93,11 @@ class RobosuiteDomain:
             scenario.feature_names,
         )
 
+    @property
+    def control_scale(self) -> np.ndarray:
+        """The size of a full control (a Cartesian velocity): the transport speed bound."""
+        return np.full(3, self.task.transport.speed)
+
     # --- the simulator ---------------------------------------------------------------------
 
     def layout(self, seed: int) -> Layout:

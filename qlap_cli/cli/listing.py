@@ -14,7 +14,7 @@ from qlap_cli.cli.common import echo_json, make_console, user_errors
 def plugins_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
 ) -> None:
-    """List installed plugins and the domains, backends and updaters each registered."""
+    """List installed plugins and the domains, backends, updaters and humans each registered."""
     summaries = plugins.plugin_summaries()
     if as_json:
         echo_json(summaries)
@@ -22,14 +22,14 @@ def plugins_command(
     from rich.table import Table
 
     table = Table(title="qlap plugins")
-    for column in ("plugin", "version", "domains", "backends", "updaters"):
+    for column in ("plugin", "version", "domains", "backends", "updaters", "humans"):
         table.add_column(column)
     for s in summaries:
         name = s["name"] + (" (built-in)" if s["builtin"] else "")
         table.add_row(
             name,
             s["version"] or "",
-            *(", ".join(s[k]) for k in ("domains", "backends", "updaters")),
+            *(", ".join(s[k]) for k in ("domains", "backends", "updaters", "humans")),
         )
     make_console().print(table)
 

@@ -39,6 +39,14 @@ def run_command(
         str | None,
         typer.Option("--utterance", "-u", help="What the human says (default: scenario's)."),
     ] = None,
+    human: Annotated[
+        str | None,
+        typer.Option(
+            "--human",
+            help="Simulated person who corrects (default: the scenario's human:, else expert); "
+            "see docs/humans.md.",
+        ),
+    ] = None,
     seed: Annotated[
         int | None, typer.Option("--seed", min=0, help="World seed (default: scenario's).")
     ] = None,
@@ -55,10 +63,16 @@ def run_command(
 ) -> None:
     """Run one closed-loop episode: the robot drives, the simulated human corrects and speaks,
     the chosen rule learns."""
-    from qlap_cli import outputs, runner
+    from qlap_cli import humans, outputs, runner
 
     scn = assemble.scenario(scenario)
     upd = assemble.updater_option(method, "--method")
+    person = humans.option(human, scn) if human is not None else scn.human
+    if utterance is not None and humans.model(person.name).own_words:
+        raise QlapError(
+            f"--utterance: the {person.name} human chooses its own words; drop --utterance or "
+            "pick a human who says it (expert, noisy, late, brief, inconsistent)"
+        )
     lm = (
         assemble.backend(
             scn, backend, **backend_settings(model, api_base, cache, no_cache, offline)
@@ -72,7 +86,9 @@ def run_command(
     with EpisodeProgress(
         scn.episode.steps * (2 if regret else 1), f"{scn.name} {upd.name}"
     ) as advance:
-        result = runner.run(scn, dom, upd, lm, utterance=utterance, seed=seed, progress=advance)
+        result = runner.run(
+            scn, dom, upd, lm, utterance=utterance, seed=seed, human=person, progress=advance
+        )
         if regret:
             oracle = runner.run(
                 scn, dom, assemble.updater("oracle"), None, seed=result.seed, progress=advance
@@ -125,8 +141,20 @@ def _print_run(data: dict[str, Any], out_dir, render_path) -> None:
     if "regret" in data:
         line += f" · regret {data['regret']:.2f}"
     console.print(line + f" · {data['wall_s']:.2f} s")
+    human = data["human"]
+    if human["name"] != "expert":
+        params = ", ".join(
+            f"{k}={'auto' if v is None else v}" for k, v in human.items() if k != "name"
+        )
+        console.print(f"human: {human['name']}" + (f" ({params})" if params else ""))
     if data["utterance"]:
         console.print(f"utterance: “{data['utterance']}” via {data['backend']['backend']}")
+    elif data["backend"]["backend"] is not None:
+        said = " · ".join(
+            f"{i + 1} “{c['words']}”" if c["words"] is not None else f"{i + 1} (silent)"
+            for i, c in enumerate(data["corrections"])
+        )
+        console.print(f"words: {said} via {data['backend']['backend']}")
     for fb in data["fallbacks"]:
         console.print(
             f"[yellow]update {fb['update']}: physical-only fallback — {fb['reason']}[/yellow]"

@@ -1,0 +1,167 @@
+"""The interface of a simulated human model, and building the :class:`~qlap_cli.episode.Person`
+a run or a sweep uses from a :class:`~qlap_cli.scenario.HumanSpec`.
+
+A model is registered through the ``register_humans`` hook (the built-ins live in the
+``qlap_humans`` plugin). Its factory gets a :class:`HumanContext` (the scenario, the domain, the
+run's seed and utterance, the checked parameters and a ``numpy.random.Generator``) and returns
+a Person. All of a person's randomness comes from that generator, which is seeded from the
+episode's seed and the model's name: an episode is reproducible from its seed, and every method
+in a sweep meets the same person.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import zlib
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from qlap_cli.domain import Domain
+from qlap_cli.episode import Person, SimulatedExpert
+from qlap_cli.errors import PluginError, QlapError
+from qlap_cli.fields import ErrorFactory, FieldReader
+from qlap_cli.scenario import HumanSpec, Scenario
+
+#: Kinds of parameter value.
+NUMBER = "number"
+FRACTION = "fraction"
+FEATURE = "feature"
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """One setting of a human model: its default and what it means.
+
+    ``kind`` is ``number`` (with an optional ``minimum``), ``fraction`` (a number in [0, 1]) or
+    ``feature`` (a feature name of the scenario, or ``None`` for the model's own choice).
+    """
+
+    default: Any
+    description: str
+    kind: str = NUMBER
+    minimum: float | None = None
+
+
+@dataclass(frozen=True)
+class HumanContext:
+    """What a model's factory is given to build the person of one episode."""
+
+    scenario: Scenario
+    domain: Domain
+    seed: int
+    utterance: str | None
+    params: Mapping[str, Any]
+    rng: np.random.Generator
+
+    def expert(self, windows: Sequence[tuple[int, int]] | None = None) -> SimulatedExpert:
+        """The paper's simulated expert of this episode: the scenario's demonstrator weights,
+        its correction windows (or ``windows``), saying the run's utterance."""
+        episode = self.scenario.episode
+        return SimulatedExpert(
+            self.domain,
+            self.scenario.demonstrator,
+            episode.windows if windows is None else windows,
+            episode.steps,
+            self.utterance,
+        )
+
+
+@dataclass(frozen=True)
+class HumanModel:
+    """A named kind of simulated person.
+
+    ``build(context)`` returns the :class:`~qlap_cli.episode.Person`. ``own_words`` is True
+    for a model that chooses its own words instead of saying the run's utterance (a sweep then
+    runs it once per seed rather than once per utterance).
+    """
+
+    name: str
+    build: Callable[[HumanContext], Person]
+    parameters: Mapping[str, Parameter] = field(default_factory=dict)
+    description: str = ""
+    own_words: bool = False
+
+
+def model(name: str) -> HumanModel:
+    """The registered model called ``name`` (a :class:`PluginError` lists the choices)."""
+    from qlap_cli import plugins
+
+    return plugins.humans().get(name).load()
+
+
+def resolve(spec: HumanSpec, scn: Scenario, error: ErrorFactory) -> HumanSpec:
+    """``spec`` with every parameter of its model filled in (defaults for those not given),
+    each checked; a bad one raises ``error(field, message)`` naming ``<where>.<parameter>``."""
+    try:
+        found = model(spec.name)
+    except PluginError as err:
+        raise error("name", str(err)) from None
+    reader = FieldReader(error)
+    params = {}
+    for key, value in spec.params.items():
+        if key not in found.parameters:
+            choices = ", ".join(found.parameters) or "none"
+            raise error(key, f"is not a parameter of the {spec.name} human; it has: {choices}")
+        params[key] = _check(found.parameters[key], value, key, reader, scn.feature_names)
+    full = {k: params.get(k, p.default) for k, p in found.parameters.items()}
+    return dataclasses.replace(spec, params=full)
+
+
+def _check(
+    param: Parameter, value: Any, key: str, reader: FieldReader, features: Sequence[str]
+) -> Any:
+    if param.kind == FEATURE:
+        if value is None:
+            return None
+        return reader.choice(reader.string(value, key), key, features)
+    if param.kind == FRACTION:
+        number = reader.number(value, key, minimum=0.0)
+        if number > 1:
+            raise reader.error(key, f"must be between 0 and 1, not {value}")
+        return number
+    return reader.number(value, key, minimum=param.minimum)
+
+
+def scenario_human(scn: Scenario) -> Scenario:
+    """``scn`` with its ``human:`` block checked against the registered model."""
+    human = resolve(scn.human, scn, lambda key, msg: scn.error(f"human.{key}", msg))
+    return dataclasses.replace(scn, human=human)
+
+
+def option(name: str, scn: Scenario, flag: str = "--human") -> HumanSpec:
+    """The person ``--human NAME`` picks for ``scn``: the scenario's ``human:`` parameters
+    when its block names the same model, else the model's defaults."""
+    name = name.strip()
+    spec = scn.human if scn.human.name == name else HumanSpec(name=name)
+
+    def error(key: str | None, message: str) -> QlapError:
+        if key == "name":
+            return QlapError(f"{flag}: {message}")
+        return QlapError(f"{flag} {name}: {key}: {message}")
+
+    return resolve(spec, scn, error)
+
+
+def rng_for(seed: int, name: str) -> np.random.Generator:
+    """The person's generator: from the episode's seed and the model's name, so two models
+    draw independently and each draws the same in every method's episode."""
+    return np.random.default_rng([seed, zlib.crc32(name.encode("utf-8"))])
+
+
+def build(
+    spec: HumanSpec, scn: Scenario, domain: Domain, *, seed: int, utterance: str | None
+) -> Person:
+    """The person ``spec`` describes (already :func:`resolve`-d) for one episode."""
+    found = model(spec.name)
+    context = HumanContext(
+        scenario=scn,
+        domain=domain,
+        seed=seed,
+        utterance=utterance,
+        params=dict(spec.params),
+        rng=rng_for(seed, spec.name),
+    )
+    return found.build(context)

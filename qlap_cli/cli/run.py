@@ -6,7 +6,7 @@ from typing import Annotated, Any
 
 import typer
 
-from qlap_cli import assemble
+from qlap_cli import assemble, plugins
 from qlap_cli.cli.common import (
     ApiBaseOpt,
     BackendOpt,
@@ -69,9 +69,10 @@ def run_command(
     upd = assemble.updater_option(method, "--method")
     person = humans.option(human, scn) if human is not None else scn.human
     if utterance is not None and humans.model(person.name).own_words:
+        speakers = ", ".join(n for n in plugins.humans().names() if not humans.model(n).own_words)
         raise QlapError(
             f"--utterance: the {person.name} human chooses its own words; drop --utterance or "
-            "pick a human who says it (expert, noisy, late, brief, inconsistent)"
+            f"pick a human who says it ({speakers})"
         )
     lm = (
         assemble.backend(

@@ -111,13 +111,6 @@ class HumanSpec:
     def as_dict(self) -> dict[str, Any]:
         return {"name": self.name, **self.params}
 
-    @property
-    def label(self) -> str:
-        """``noisy`` or ``noisy(sigma=0.5)``: the model and any parameter set by hand."""
-        if not self.params:
-            return self.name
-        return f"{self.name}({', '.join(f'{k}={v}' for k, v in self.params.items())})"
-
 
 @dataclass(frozen=True)
 class Scenario:

@@ -132,17 +132,9 @@ def scenario_human(scn: Scenario) -> Scenario:
 
 
 def option(name: str, scn: Scenario, flag: str = "--human") -> HumanSpec:
-    """The person ``--human NAME`` picks for ``scn``: the scenario's ``human:`` parameters
-    when its block names the same model, else the model's defaults."""
-    name = name.strip()
-    spec = scn.human if scn.human.name == name else HumanSpec(name=name)
-
-    def error(key: str | None, message: str) -> QlapError:
-        if key == "name":
-            return QlapError(f"{flag}: {message}")
-        return QlapError(f"{flag} {name}: {key}: {message}")
-
-    return resolve(spec, scn, error)
+    """The person ``--human NAME`` picks for ``scn``: that model at its defaults, in place of
+    the scenario's ``human:`` block (where parameters are set)."""
+    return resolve(HumanSpec(name=name.strip()), scn, lambda _, msg: QlapError(f"{flag}: {msg}"))
 
 
 def rng_for(seed: int, name: str) -> np.random.Generator:

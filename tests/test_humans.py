@@ -314,8 +314,8 @@ def test_human_block_sets_model_and_parameters(tmp_path):
     scn = assemble.scenario(_with_human(tmp_path, {"name": "noisy", "sigma": 0.5}))
     assert scn.human == HumanSpec("noisy", {"sigma": 0.5, "smoothness": 0.8})
     assert assemble.scenario(_with_human(tmp_path, "silent")).human == HumanSpec("silent", {})
-    # --human picks the block's parameters when it names the same model, defaults otherwise.
-    assert humans.option("noisy", scn).params == {"sigma": 0.5, "smoothness": 0.8}
+    # --human replaces the block: the model at its defaults.
+    assert humans.option("noisy", scn).params == {"sigma": 0.2, "smoothness": 0.8}
     assert humans.option("late", scn).params == {"delay": 0.5}
     with pytest.raises(QlapError, match="^--human: unknown human model 'nosy'; choose from"):
         humans.option("nosy", scn)

@@ -302,6 +302,20 @@ def test_phrases_are_filled_from_feature_metadata():
     assert "zone c clearance" in said
 
 
+def test_misleading_needs_a_second_feature(tmp_path):
+    raw = yaml.safe_load((ROOT / "scenarios" / "driving" / "c.yaml").read_text())
+    raw["features"] = raw["features"][3:]
+    raw["weights"] = {"initial": [1.0], "ground_truth": [40.0]}
+    path = tmp_path / "one.yaml"
+    path.write_text(yaml.safe_dump(raw))
+    result = cli.invoke(app, ["run", str(path), "--human", "misleading"])
+    assert result.exit_code == 1
+    assert result.stderr == (
+        "error: the misleading human names another feature than cone_distance, but the "
+        "scenario has no other feature\n"
+    )
+
+
 def _with_human(tmp_path, block):
     raw = yaml.safe_load((ROOT / "scenarios" / "driving" / "c.yaml").read_text())
     raw["human"] = block

@@ -15,6 +15,7 @@ from typing import Any
 import numpy as np
 
 from qlap_cli.episode import SimulatedExpert
+from qlap_cli.errors import QlapError
 from qlap_cli.humans import HumanContext
 from qlap_cli.scenario import Scenario
 from qlap_humans import phrases
@@ -160,6 +161,11 @@ def misleading(ctx: HumanContext) -> OwnWords:
     scn, rng = ctx.scenario, ctx.rng
     meant = _intent(ctx)
     others = [f for i, f in enumerate(scn.features) if i != meant]
+    if not others:
+        raise QlapError(
+            f"the misleading human names another feature than {scn.features[meant].name}, "
+            "but the scenario has no other feature"
+        )
 
     def words(index: int, dphi: np.ndarray) -> str:
         named = others[int(rng.integers(len(others)))]

@@ -24,7 +24,7 @@ from qlap_mock.interpreter import interpret
 ROOT = Path(__file__).resolve().parents[1]
 cli = CliRunner()
 WORD_MODELS = ("misleading", "contradicting", "indirect", "silent")
-BUILTIN_SCENARIOS = assemble.builtin_scenarios()
+BUILTIN_SCENARIOS = assemble.registered_scenarios()
 
 
 @pytest.fixture(scope="module")
@@ -306,6 +306,7 @@ def test_misleading_needs_a_second_feature(tmp_path):
     raw = yaml.safe_load((ROOT / "scenarios" / "driving" / "c.yaml").read_text())
     raw["features"] = raw["features"][3:]
     raw["weights"] = {"initial": [1.0], "ground_truth": [40.0]}
+    raw.pop("example_correction", None)
     path = tmp_path / "one.yaml"
     path.write_text(yaml.safe_dump(raw))
     result = cli.invoke(app, ["run", str(path), "--human", "misleading"])
@@ -394,6 +395,24 @@ def third_party_human():
     plugins.pm.register(Plugin(), name="shouting")
     yield
     plugins.pm.unregister(name="shouting")
+
+
+def test_a_malformed_human_registration_skips_its_plugin(capsys):
+    class Broken:
+        @hookimpl
+        def register_humans(self, register):
+            register("ghost", object())
+
+    plugins.pm.register(Broken(), name="broken-humans")
+    try:
+        assert "ghost" not in plugins.humans()
+        assert "expert" in plugins.humans()
+    finally:
+        plugins.pm.unregister(name="broken-humans")
+    assert (
+        "plugin 'broken-humans' skipped: register_humans: registered human model 'ghost' as "
+        "object, not a qlap_cli.humans.HumanModel" in capsys.readouterr().err
+    )
 
 
 @pytest.mark.driving

@@ -98,6 +98,15 @@ class FieldReader:
         if maximum is not None and value > maximum:
             raise self.error(where, f"must be at most {maximum}, not {value}")
 
+    def declared(self, value: Any, where: str, param: Any) -> Any:
+        """``value`` checked against a declared :class:`qlap_cli.updaters.Param` (its type
+        and range)."""
+        if param.type is bool:
+            return self.boolean(value, where)
+        if param.type is int:
+            return self.integer(value, where, minimum=param.low, maximum=param.high)
+        return self.number(value, where, minimum=param.low, maximum=param.high)
+
     def boolean(self, value: Any, where: str) -> bool:
         if not isinstance(value, bool):
             raise self.error(where, f"must be true or false, not {describe(value)}")

@@ -14,7 +14,7 @@ from __future__ import annotations
 import dataclasses
 import zlib
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -24,25 +24,7 @@ from qlap_cli.episode import Person, SimulatedExpert
 from qlap_cli.errors import PluginError, QlapError
 from qlap_cli.fields import ErrorFactory, FieldReader
 from qlap_cli.scenario import HumanSpec, Scenario
-
-#: Kinds of parameter value.
-NUMBER = "number"
-FRACTION = "fraction"
-FEATURE = "feature"
-
-
-@dataclass(frozen=True)
-class Parameter:
-    """One setting of a human model: its default and what it means.
-
-    ``kind`` is ``number`` (with an optional ``minimum``), ``fraction`` (a number in [0, 1]) or
-    ``feature`` (a feature name of the scenario, or ``None`` for the model's own choice).
-    """
-
-    default: Any
-    description: str
-    kind: str = NUMBER
-    minimum: float | None = None
+from qlap_cli.updaters import Param
 
 
 @dataclass(frozen=True)
@@ -73,16 +55,21 @@ class HumanContext:
 class HumanModel:
     """A named kind of simulated person.
 
-    ``build(context)`` returns the :class:`~qlap_cli.episode.Person`. ``own_words`` is True
-    for a model that chooses its own words instead of saying the run's utterance (a sweep then
-    runs it once per seed rather than once per utterance).
+    ``build(context)`` returns the :class:`~qlap_cli.episode.Person`; ``params`` declares the
+    model's parameters (:class:`qlap_cli.updaters.Param`, as rules declare theirs), set in the
+    scenario's ``human:`` block. ``own_words`` is True for a model that chooses its own words
+    instead of saying the run's utterance (a sweep then runs it once per seed rather than once
+    per utterance).
     """
 
     name: str
     build: Callable[[HumanContext], Person]
-    parameters: Mapping[str, Parameter] = field(default_factory=dict)
+    params: tuple[Param, ...] = ()
     description: str = ""
     own_words: bool = False
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "params", tuple(self.params))
 
 
 def model(name: str) -> HumanModel:
@@ -94,35 +81,22 @@ def model(name: str) -> HumanModel:
 
 def resolve(spec: HumanSpec, scn: Scenario, error: ErrorFactory) -> HumanSpec:
     """``spec`` with every parameter of its model filled in (defaults for those not given),
-    each checked; a bad one raises ``error(field, message)`` naming ``<where>.<parameter>``."""
+    each checked; a bad one raises ``error(parameter, message)``."""
     try:
         found = model(spec.name)
     except PluginError as err:
         raise error("name", str(err)) from None
+    declared = {p.name: p for p in found.params}
     reader = FieldReader(error)
-    params = {}
-    for key, value in spec.params.items():
-        if key not in found.parameters:
-            choices = ", ".join(found.parameters) or "none"
+    for key in spec.params:
+        if key not in declared:
+            choices = ", ".join(declared) or "none"
             raise error(key, f"is not a parameter of the {spec.name} human; it has: {choices}")
-        params[key] = _check(found.parameters[key], value, key, reader, scn.feature_names)
-    full = {k: params.get(k, p.default) for k, p in found.parameters.items()}
+    full = {
+        name: reader.declared(spec.params[name], name, p) if name in spec.params else p.default
+        for name, p in declared.items()
+    }
     return dataclasses.replace(spec, params=full)
-
-
-def _check(
-    param: Parameter, value: Any, key: str, reader: FieldReader, features: Sequence[str]
-) -> Any:
-    if param.kind == FEATURE:
-        if value is None:
-            return None
-        return reader.choice(reader.string(value, key), key, features)
-    if param.kind == FRACTION:
-        number = reader.number(value, key, minimum=0.0)
-        if number > 1:
-            raise reader.error(key, f"must be between 0 and 1, not {value}")
-        return number
-    return reader.number(value, key, minimum=param.minimum)
 
 
 def scenario_human(scn: Scenario) -> Scenario:

@@ -374,11 +374,7 @@ class _Validator(FieldReader):
     def rule_param(self, value: Any, param: Any, owner: str) -> Any:
         where = f"learning.{param.name}"
         try:
-            if param.type is bool:
-                return self.boolean(value, where)
-            if param.type is int:
-                return self.integer(value, where, minimum=param.low, maximum=param.high)
-            return self.number(value, where, minimum=param.low, maximum=param.high)
+            return self.declared(value, where, param)
         except ScenarioError as err:
             raise self.error(where, f"{err.message} (a parameter of rule '{owner}')") from None
 

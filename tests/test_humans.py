@@ -14,10 +14,10 @@ from qlap_cli import assemble, hookimpl, humans, plugins, runner
 from qlap_cli.cli import app
 from qlap_cli.episode import SimulatedExpert
 from qlap_cli.errors import QlapError
-from qlap_cli.humans import HumanModel, Parameter
+from qlap_cli.humans import HumanModel
 from qlap_cli.interpreter import Interpreter, silence
 from qlap_cli.scenario import HumanSpec
-from qlap_cli.updaters import UpdateInputs
+from qlap_cli.updaters import Param, UpdateInputs
 from qlap_humans import models, phrases
 from qlap_mock.interpreter import interpret
 
@@ -188,8 +188,6 @@ def test_misleading_names_another_feature_and_contradicting_asks_the_opposite(sh
         for c, dphi in zip(out["corrections"], out["dphi_per_update"], strict=True):
             reading = interpret(c["words"], features, tuple(dphi))
             assert check(reading, dphi), (human, c["words"])
-    named = episode(short_cpc4, "misleading", intent="puddle_distance")
-    assert not any("puddle" in c["words"] for c in named["corrections"])
 
 
 @pytest.mark.driving
@@ -341,8 +339,13 @@ def test_human_block_sets_model_and_parameters(tmp_path):
     [
         ({"name": "noisy", "sigma": -1}, "human.sigma", "must be at least 0.0"),
         ({"name": "noisy", "sgima": 1}, "human.sgima", "is not a parameter of the noisy human"),
-        ({"name": "late", "delay": 2}, "human.delay", "must be between 0 and 1"),
-        ({"name": "misleading", "intent": "coin"}, "human.intent", "is 'coin'; choose one of"),
+        ({"name": "late", "delay": 2}, "human.delay", "must be at most 1.0, not 2"),
+        ({"name": "noisy", "sigma": "big"}, "human.sigma", "must be a number, not the text"),
+        (
+            {"name": "silent", "sigma": 1},
+            "human.sigma",
+            "is not a parameter of the silent human; it has: none",
+        ),
         ({"name": "nosy"}, "human.name", "unknown human model 'nosy'"),
         ({"sigma": 1}, "human.name", "is required but missing"),
         ({"name": "noisy", "sigma": [1]}, "human.sigma", "must be a number or text"),
@@ -361,7 +364,7 @@ def test_run_human_flag(tmp_path):
     out = cli.invoke(app, ["run", "driving/c", "--human", "contradicting", "--json"])
     assert out.exit_code == 0, out.output
     data = json.loads(out.stdout)
-    assert data["human"] == {"name": "contradicting", "intent": None}
+    assert data["human"] == {"name": "contradicting"}
     assert data["utterance"] is None
     assert all("cone" in c["words"] for c in data["corrections"])
     shown = cli.invoke(app, ["run", "driving/c", "--human", "silent"])
@@ -389,7 +392,7 @@ def third_party_human():
         def register_humans(self, register):
             register(
                 "shouter",
-                HumanModel("shouter", Shouter, {"volume": Parameter(3, "how many !")}),
+                HumanModel("shouter", Shouter, (Param("volume", 3, type=int, low=0),)),
             )
 
     plugins.pm.register(Plugin(), name="shouting")

@@ -3,15 +3,14 @@
 from __future__ import annotations
 
 from qlap_cli.hookspecs import hookimpl
-from qlap_cli.humans import FEATURE, FRACTION, HumanModel, Parameter
+from qlap_cli.humans import HumanModel
+from qlap_cli.updaters import Param
 from qlap_humans import models
 
-_INTENT = Parameter(
-    None,
-    "the feature the corrections are about (default: the one whose normalised weight differs "
-    "most between the ground truth and the initial weights)",
-    kind=FEATURE,
-)
+
+def _fraction(name: str, default: float, description: str) -> Param:
+    return Param(name, default, low=0.0, high=1.0, description=description)
+
 
 HUMANS = (
     HumanModel(
@@ -22,49 +21,39 @@ HUMANS = (
     HumanModel(
         "noisy",
         models.noisy,
-        {
-            "sigma": Parameter(
-                0.2, "noise size, as a fraction of the domain's control scale", minimum=0.0
-            ),
-            "smoothness": Parameter(
-                0.8, "step-to-step correlation of the noise (0: white)", kind=FRACTION
-            ),
-        },
+        (
+            Param("sigma", 0.2, low=0.0, description="noise, a fraction of the control scale"),
+            _fraction("smoothness", 0.8, "step-to-step correlation of the noise (0: white)"),
+        ),
         description="the expert's intent, executed with seeded, correlated control noise",
     ),
     HumanModel(
         "late",
         models.late,
-        {"delay": Parameter(0.5, "part of each window that passes before it", kind=FRACTION)},
+        (_fraction("delay", 0.5, "part of each window that passes before it starts"),),
         description="starts each correction late: skips the first part of every window",
     ),
     HumanModel(
         "brief",
         models.brief,
-        {"keep": Parameter(0.5, "part of each window the correction lasts", kind=FRACTION)},
+        (_fraction("keep", 0.5, "part of each window the correction lasts"),),
         description="ends each correction early: keeps only the first part of every window",
     ),
     HumanModel(
         "inconsistent",
         models.inconsistent,
-        {
-            "spread": Parameter(
-                0.3, "σ of the log-normal factor on each weight, drawn per correction", minimum=0.0
-            )
-        },
-        description="weights drift between corrections: each one sampled around θ*",
+        (Param("spread", 0.3, low=0.0, description="σ of each weight's log-normal factor"),),
+        description="weights drift between corrections: each one drawn around θ*",
     ),
     HumanModel(
         "misleading",
         models.misleading,
-        {"intent": _INTENT},
         description="the expert's hands; the words name another feature (seeded)",
         own_words=True,
     ),
     HumanModel(
         "contradicting",
         models.contradicting,
-        {"intent": _INTENT},
         description="the expert's hands; the words ask for the opposite of what they do",
         own_words=True,
     ),

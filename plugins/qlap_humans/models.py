@@ -117,13 +117,6 @@ def hands_direction(scn: Scenario, feature: int, dphi: np.ndarray) -> str:
     return phrases.LESS if change < 0 else phrases.MORE
 
 
-def _intent(ctx: HumanContext) -> int:
-    name = ctx.params.get("intent")
-    if name is None:
-        return intended_feature(ctx.scenario)
-    return ctx.scenario.feature_names.index(name)
-
-
 def expert(ctx: HumanContext) -> SimulatedExpert:
     return ctx.expert()
 
@@ -159,7 +152,7 @@ def inconsistent(ctx: HumanContext) -> DriftingIntent:
 
 def misleading(ctx: HumanContext) -> OwnWords:
     scn, rng = ctx.scenario, ctx.rng
-    meant = _intent(ctx)
+    meant = intended_feature(scn)
     others = [f for i, f in enumerate(scn.features) if i != meant]
     if not others:
         raise QlapError(
@@ -176,7 +169,7 @@ def misleading(ctx: HumanContext) -> OwnWords:
 
 def contradicting(ctx: HumanContext) -> OwnWords:
     scn, rng = ctx.scenario, ctx.rng
-    meant = _intent(ctx)
+    meant = intended_feature(scn)
     opposite = {phrases.MORE: phrases.LESS, phrases.LESS: phrases.MORE}
 
     def words(index: int, dphi: np.ndarray) -> str:

@@ -64,6 +64,20 @@ class Interpretation:
         }
 
 
+def silence(n: int) -> Interpretation:
+    """What a correction without words says: every feature may matter (gate 1), nothing is
+    asked for (μ 0) and nothing is said with any confidence (m 0).
+
+    The physical correction is then in charge: QuickLAP's step becomes w_φΔΦ with
+    w_φ = σ²/(σ²/(α(1 + ε_prior)) + 1) ≈ α (σ² = k²/ε_var^p, 1.44·10⁶ at the defaults), the
+    authors' reference rule likewise, masked pHRI becomes lr(1 + ε_prior)ΔΦ, and the rules
+    without a physical term (language-only, no-context) leave the weights where they are.
+    """
+    ones = np.ones(n)
+    zeros = np.zeros(n)
+    return Interpretation(gate=ones, confidence=zeros, mu=zeros.copy(), trace={"silence": True})
+
+
 def validate_vector(
     value: Any,
     names: Sequence[str],

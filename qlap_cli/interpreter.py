@@ -13,6 +13,7 @@ from qlap_cli.interpretation import (
     MU_LIMIT,
     Interpretation,
     InterpretationRequest,
+    silence,
     validate_vector,
 )
 from qlap_cli.scenario import FeatureSpec
@@ -41,12 +42,13 @@ class Interpreter:
         """Gate, confidence and shift for ``utterance``; ``dphi=None`` withholds the context.
 
         With ``stages="attention"`` only LM_att is asked; confidence and shift are then zero.
-        Silence (``utterance=None``) asks no model: see :func:`silence`.
+        Silence (``None`` or blank words) asks no model: see
+        :func:`~qlap_cli.interpretation.silence`.
         Raises :class:`~qlap_cli.errors.InterpretationError` on a reply that fails validation.
         """
         if stages not in (ATTENTION, FULL):
             raise ValueError(f"stages must be {ATTENTION!r} or {FULL!r}")
-        if utterance is None:
+        if utterance is None or not utterance.strip():
             return silence(len(self.names))
         request = InterpretationRequest(
             utterance=utterance,
@@ -73,20 +75,6 @@ class Interpreter:
         )
         trace["preference"] = dict(preference.trace)
         return Interpretation(gate=gate, confidence=confidence, mu=mu, trace=trace)
-
-
-def silence(n: int) -> Interpretation:
-    """What a correction without words says: every feature may matter (gate 1), nothing is
-    asked for (μ 0) and nothing is said with any confidence (m 0).
-
-    The physical correction is then in charge: QuickLAP's step becomes w_φΔΦ with
-    w_φ = σ²/(σ²/(α(1 + ε_prior)) + 1) ≈ α (σ² = k²/ε_var^p, 1.44·10⁶ at the defaults), the
-    authors' reference rule likewise, masked pHRI becomes lr(1 + ε_prior)ΔΦ, and the rules
-    without a physical term (language-only, no-context) leave the weights where they are.
-    """
-    ones = np.ones(n)
-    zeros = np.zeros(n)
-    return Interpretation(gate=ones, confidence=zeros, mu=zeros.copy(), trace={"silence": True})
 
 
 def _plain(value):

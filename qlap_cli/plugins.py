@@ -33,6 +33,7 @@ DEFAULT_PLUGINS = (
     "qlap_driving",
     "qlap_litellm",
     "qlap_robosuite",
+    "qlap_study",
     "qlap_scenarios",
 )
 ENTRY_POINT_GROUP = "qlap"

@@ -15,7 +15,8 @@ from qlap_cli.cli import app
 from qlap_cli.episode import SimulatedExpert
 from qlap_cli.errors import QlapError
 from qlap_cli.humans import HumanModel
-from qlap_cli.interpreter import Interpreter, silence
+from qlap_cli.interpretation import silence
+from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import HumanSpec
 from qlap_cli.updaters import Param, UpdateInputs
 from qlap_humans import models, phrases

@@ -40,7 +40,8 @@ def _oracle(path: str, seed: int) -> Any:
 def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
     """Run one episode and return its result rows (one per utterance it is reported under).
 
-    Any exception becomes a ``failed`` row, so one bad episode never ends a sweep.
+    Any exception becomes a ``failed`` row, so one bad episode never ends a sweep; an episode
+    whose corrections fell back is ``degraded``, with the fallbacks' count and reasons.
     """
     started = time.perf_counter()
     try:

@@ -95,6 +95,7 @@ def test_a_silent_correction_leaves_the_physical_step_in_charge(tmp_path):
     assert result.exit_code == 0, result.output
     data = json.loads((out / "session.json").read_text())
     assert data["fallbacks"] == [] and data["utterances"] == []
+    assert data["status"] == "ok"
     (silence,) = data["interpretations"]
     assert silence["trace"] == {"silence": True} and set(silence["gate"].values()) == {1.0}
     # quicklap reads silence as gate 1, confidence 0, μ 0: the step w_φ·ΔΦ with w_φ ≈ α = 1.

@@ -35,11 +35,12 @@ class Interpreter:
         self,
         utterance: str | None,
         dphi: np.ndarray | None,
-        weights: np.ndarray,
+        weights: np.ndarray | None,
         *,
         stages: str = FULL,
     ) -> Interpretation:
-        """Gate, confidence and shift for ``utterance``; ``dphi=None`` withholds the context.
+        """Gate, confidence and shift for ``utterance``; ``dphi=None`` withholds the physical
+        context and ``weights=None`` the current weights.
 
         With ``stages="attention"`` only LM_att is asked; confidence and shift are then zero.
         Silence (``None`` or blank words) asks no model: see
@@ -54,7 +55,7 @@ class Interpreter:
             utterance=utterance,
             features=self.features,
             dphi=None if dphi is None else np.asarray(dphi, dtype=float),
-            weights=np.asarray(weights, dtype=float),
+            weights=None if weights is None else np.asarray(weights, dtype=float),
             environment=self.environment,
         )
         attention = self.backend.attend(request)

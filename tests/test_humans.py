@@ -225,6 +225,8 @@ def test_what_each_rule_does_with_a_silent_correction():
         "masked": p.rate("masked") * (1 + p.eps_prior) * dphi,
         "language-only": np.zeros(4),
         "no-context": np.zeros(4),
+        "language-only-reference": np.zeros(4),
+        "no-context-reference": np.zeros(4),
         "quicklap": w_phi * dphi,
         "quicklap-reference": p.alpha
         * (p.k**2 / p.reference_eps**p.p)

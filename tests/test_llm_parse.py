@@ -72,7 +72,7 @@ def test_local_backend_answer_moves_the_weights_as_the_maths_says(server):
     assert [b["model"] for b in bodies] == ["llama3"] * 2
     assert [b["temperature"] for b in bodies] == [0.1, 0.3]
     assert all(b["response_format"] == {"type": "json_object"} for b in bodies)
-    assert "no-context" not in out["delta"] and "no_context" not in out
+    assert "no-context" not in out["delta"] and out["withheld"] == []
     for stage in ("attention", "preference"):
         trace = out["trace"][stage]
         assert trace["model"] == "openai/llama3"
@@ -95,7 +95,21 @@ def test_naming_no_context_adds_its_reading_without_the_correction(server):
     # The second reading is shown no feature change (the paper's No-Context baseline).
     shown = [json.dumps(b["messages"]) for b in bodies]
     assert "cone_distance" in shown[0] and shown[0] != shown[2]
-    assert out["no_context"]["gate"] == dict(zip(FEATURES, GATE, strict=True))
+    assert out["withheld"][0]["gate"] == dict(zip(FEATURES, GATE, strict=True))
+
+
+def test_no_context_readings_withhold_dphi_and_the_weights_as_named(server):
+    methods = "quicklap,no-context,no-context-reference"
+    out = parsed(parse(server, "--no-cache", "--methods", methods))
+    # Three readings, LM_att then LM_pref each: with ΔΦ and the weights; without either
+    # (no-context, the paper's); without ΔΦ but with the weights (the authors' code).
+    bodies = [r.body for r in server.requests]
+    assert [b["temperature"] for b in bodies] == [0.1, 0.3] * 3
+    prompts = [b["messages"][-1]["content"] for b in bodies[1::2]]
+    assert "+2.000" in prompts[0] and "- cone_distance: 1.000" in prompts[0]
+    assert "+2.000" not in prompts[1] and "- cone_distance: not available" in prompts[1]
+    assert "+2.000" not in prompts[2] and "- cone_distance: 1.000" in prompts[2]
+    assert [w["methods"] for w in out["withheld"]] == [["no-context"], ["no-context-reference"]]
 
 
 def test_local_backend_reads_model_and_server_from_the_environment(server, monkeypatch):

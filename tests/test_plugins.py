@@ -63,6 +63,8 @@ def test_plugins_json_lists_builtins_and_their_names():
         "quicklap",
         "no-context",
         "quicklap-reference",
+        "language-only-reference",
+        "no-context-reference",
         "oracle",
     }
     assert data["qlap_mock"]["backends"] == ["mock"]
@@ -236,7 +238,8 @@ def test_a_target_that_does_not_import_is_one_line_when_used(register_plugin, tm
 
 def test_unknown_names_list_the_choices():
     with pytest.raises(
-        PluginError, match="unknown updater 'fancy'; choose from language-only, masked, no-context"
+        PluginError,
+        match="unknown updater 'fancy'; choose from language-only, language-only-reference, masked",
     ):
         plugins.updaters().get("fancy")
 

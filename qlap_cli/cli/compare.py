@@ -14,6 +14,9 @@ from qlap_cli.cli.common import (
     ModelOpt,
     NoCacheOpt,
     OfflineOpt,
+    RegretOpt,
+    ReplaySeedsOpt,
+    TuneByOpt,
     backend_settings,
     echo_json,
     make_console,
@@ -96,16 +99,35 @@ def compare_command(
             "--wait", help="If another qlap is writing to --out, wait for it instead of failing."
         ),
     ] = False,
-    regret: Annotated[bool, typer.Option("--regret", help="Also compute regret.")] = False,
+    regret: RegretOpt = False,
+    replay_seeds: ReplaySeedsOpt = 0,
+    set_: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--set",
+            help="A grid axis over a scenario key for every rule, KEY=V1,V2,... "
+            "(e.g. learning.lr.phri=0.5,2 or episode.windows=[[8,17]],[[8,13]]); repeatable.",
+        ),
+    ] = None,
+    tune: Annotated[
+        list[str] | None,
+        typer.Option(
+            "--tune",
+            help="A grid axis for one rule, METHOD:KEY=V1,V2,...; the tables then also show "
+            "each rule at its best setting (see --tune-by); repeatable.",
+        ),
+    ] = None,
+    tune_by: TuneByOpt = "nmse",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
-    """Run every (scenario, method, utterance, seed) episode; resume where a run stopped.
+    """Run every (scenario, method, setting, utterance, seed) episode; resume where a run
+    stopped.
 
     Exits 1 when any row is degraded (a correction fell back to the physical-only step) or
     failed; rerunning the same command retries exactly those rows.
     """
     from qlap_cli import outputs
-    from qlap_cli.sweep import execute, plan, pool, report
+    from qlap_cli.sweep import execute, plan, pool, report, summary
     from qlap_cli.sweep.lock import FolderLock
     from qlap_cli.sweep.results import RESULTS
 
@@ -124,6 +146,10 @@ def compare_command(
     if len(set(names)) != len(names):
         raise QlapError("two scenarios share a name; give each scenario file a distinct name")
     upds = assemble.method_list(methods)
+    tune_metric = summary.tune_metric(tune_by)
+    axes = [plan.parse_axis(text) for text in set_ or []]
+    axes += [plan.parse_tune(text, [u.name for u in upds]) for text in tune or []]
+    _check_axes(scns, upds, axes)
     words = plan.read_utterances(utterances)
     settings = backend_settings(model, api_base, cache, no_cache, offline)
     network = False
@@ -131,17 +157,10 @@ def compare_command(
         probe = assemble.backend(scns[0], backend, **settings)
         network = bool(getattr(probe, "network", False))
     out_dir = outputs.output_dir(out)
-    jobs = plan.plan(
-        scns,
-        upds,
-        words,
-        seed_values,
-        backend=backend,
-        model=model,
-        api_base=api_base,
-        regret=regret,
+    sweep_settings = plan.SweepSettings(
+        backend=backend, backend_settings=settings, regret=regret, replay_seeds=replay_seeds
     )
-    sweep_settings = plan.SweepSettings(backend=backend, backend_settings=settings, regret=regret)
+    jobs = plan.plan(scns, upds, words, seed_values, sweep_settings, axes=axes)
     # Episodes waiting on a model: one process each, so their simulation CPU spreads over the
     # cores too; forked children inherit the client library the probe imported.
     slots = max_concurrency if network else workers or execute.default_workers()
@@ -168,7 +187,7 @@ def compare_command(
                 f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
                 f"{outcome.skipped} already done → {out_dir / RESULTS}"
             )
-            data = report.write_all(outcome.rows, out_dir, console)
+            data = report.write_all(outcome.rows, out_dir, console, tune_by=tune_metric)
     except KeyboardInterrupt:
         typer.echo(
             f"interrupted: finished episodes are saved in {out_dir / RESULTS}; "
@@ -191,6 +210,7 @@ def report_command(
     directory: Annotated[
         str, typer.Argument(help="The --out directory of a sweep, or of run/session folders.")
     ],
+    tune_by: TuneByOpt = "nmse",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Re-print a sweep's tables and redraw its figures from results.csv (finished or not);
@@ -201,25 +221,53 @@ def report_command(
     """
     from pathlib import Path
 
-    from qlap_cli.sweep import report
+    from qlap_cli.sweep import report, summary
     from qlap_cli.sweep.lock import FolderLock
 
     out_dir = Path(directory)
+    metric = summary.tune_metric(tune_by)
     rows = report.rows_from(out_dir, warn=print_warning)
     console = make_console(stderr=as_json)
     lock = FolderLock(out_dir)
     try:
         lock.acquire()
     except QlapError as err:  # a compare still writing there, or a folder we cannot write
-        data = report.write_all(rows, out_dir, console, files=False)
+        data = report.write_all(rows, out_dir, console, files=False, tune_by=metric)
         print_warning(f"{err}; the tables are printed, summary.json and figures not redrawn")
     else:
         try:
-            data = report.write_all(rows, out_dir, console)
+            data = report.write_all(rows, out_dir, console, tune_by=metric)
         finally:
             lock.release()
     if as_json:
         echo_json(data)
+
+
+def _check_axes(scenarios, updaters, axes) -> None:
+    """Load every scenario at every setting the grid will use, exactly as a worker will (the
+    overrides applied to the YAML, then the loader's checks; a ``simulation`` key also builds
+    the domain), so a bad value is one line now rather than a column of failed rows later."""
+    from qlap_cli.errors import ScenarioError
+    from qlap_cli.sweep import plan
+
+    def check(setting, flag: str) -> None:
+        for scn in scenarios:
+            try:
+                checked = assemble.scenario(scn.path, setting)
+                if any(key.split(".")[0] == "simulation" for key, _ in setting):
+                    assemble.domain(checked)
+            except ScenarioError as err:
+                raise QlapError(f"{flag}: {err}") from None
+
+    for axis in axes:
+        for value in axis.values:
+            point = ((axis.key, value),)
+            flag = "--set " if axis.methods is None else f"--tune {','.join(axis.methods)}:"
+            check(point, flag + plan.label(point))
+    combined = {plan.label(s): s for u in updaters for s in plan.settings_for(axes, u.name)}
+    for text, setting in combined.items():
+        if len(setting) > 1:
+            check(setting, f"the setting {text}")
 
 
 def _seed_list(text: str) -> list[int]:

@@ -9,7 +9,12 @@ import numpy as np
 
 from qlap_cli.terminal import inert
 
-FIGURES = ("nmse_by_scenario.png", "convergence.png", "utterances.png")
+FIGURES = (
+    "nmse_by_scenario.png",
+    "convergence.png",
+    "utterances.png",
+    "replay_regret_by_scenario.png",
+)
 
 
 def _pyplot():
@@ -26,12 +31,21 @@ def _label(text: Any) -> str:
     return inert(text, 60).replace("$", r"\$")
 
 
-def _grouped_bars(ax, groups: list[str], methods: list[str], cells: dict, label: str) -> None:
+def _grouped_bars(
+    ax,
+    groups: list[str],
+    methods: list[str],
+    cells: dict,
+    label: str,
+    ylabel: str = "NMSE (sum form; lower is better)",
+) -> None:
     width = 0.8 / max(len(methods), 1)
     x = np.arange(len(groups))
     for i, method in enumerate(methods):
-        means = [cells.get((g, method), (np.nan, np.nan))[0] for g in groups]
-        sems = [cells.get((g, method), (np.nan, np.nan))[1] for g in groups]
+        # Missing cells and measures (None) are gaps.
+        pairs = [cells.get((g, method)) or (None, None) for g in groups]
+        means = [np.nan if m is None else m for m, _ in pairs]
+        sems = [np.nan if e is None else e for _, e in pairs]
         ax.bar(
             x + (i - (len(methods) - 1) / 2) * width,
             means,
@@ -46,7 +60,7 @@ def _grouped_bars(ax, groups: list[str], methods: list[str], cells: dict, label:
         rotation=15 if max(map(len, groups), default=0) > 12 else 0,
         ha="right" if max(map(len, groups), default=0) > 12 else "center",
     )
-    ax.set_ylabel("NMSE (sum form; lower is better)")
+    ax.set_ylabel(ylabel)
     ax.set_title(label)
     # Outside the axes, so the legend never hides a bar.
     ax.legend(title="method", fontsize=8, loc="upper left", bbox_to_anchor=(1.01, 1.0))
@@ -54,11 +68,12 @@ def _grouped_bars(ax, groups: list[str], methods: list[str], cells: dict, label:
 
 
 def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
-    """Write the three figures into ``out_dir``; returns their paths. Like the tables, they
-    show ok rows only, and say so in a footnote when any row was left out."""
+    """Write the figures into ``out_dir``; returns their paths. Like the tables, they show ok
+    rows only, and say so in a footnote when any row was left out."""
     plt = _pyplot()
-    methods = summary["methods"]
+    methods = summary["labels"]
     paths = []
+    width = max(6, 1.6 * len(summary["scenarios"]) + 2)
     left = summary["degraded"] + summary["failed"]
     note = (
         f"ok rows only: {summary['degraded']} degraded and {summary['failed']} failed rows "
@@ -67,8 +82,8 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
         else ""
     )
 
-    fig, ax = plt.subplots(figsize=(max(6, 1.6 * len(summary["scenarios"]) + 2), 4.2))
-    cells = {(c["scenario"], c["method"]): (c["nmse"], c["sem"]) for c in summary["by_scenario"]}
+    fig, ax = plt.subplots(figsize=(width, 4.2))
+    cells = {(c["scenario"], c["label"]): (c["nmse"], c["sem"]) for c in summary["by_scenario"]}
     _grouped_bars(
         ax, summary["scenarios"], methods, cells, "NMSE by scenario (mean ± SEM across utterances)"
     )
@@ -82,7 +97,7 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
         k = np.array([c["after"] for c in curve])
         mean = np.array([c["nmse"] for c in curve])
         sem = np.array([c["sem"] for c in curve])
-        (line,) = ax.plot(k, mean, marker="o", label=_label(entry["method"]))
+        (line,) = ax.plot(k, mean, marker="o", label=_label(entry["label"]))
         ax.fill_between(k, mean - sem, mean + sem, alpha=0.2, color=line.get_color())
     ax.set_xlabel("interventions so far")
     ax.set_ylabel("NMSE (sum form)")
@@ -93,7 +108,7 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
     paths.append(_save(fig, out_dir / FIGURES[1], plt, note))
 
     fig, ax = plt.subplots(figsize=(max(7, 1.5 * len(summary["utterances"]) + 2), 4.6))
-    cells = {(c["utterance"], c["method"]): (c["nmse"], c["sem"]) for c in summary["by_utterance"]}
+    cells = {(c["utterance"], c["label"]): (c["nmse"], c["sem"]) for c in summary["by_utterance"]}
     _grouped_bars(
         ax,
         summary["utterances"],
@@ -102,6 +117,22 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
         "NMSE by utterance (mean ± SEM over scenarios and seeds)",
     )
     paths.append(_save(fig, out_dir / FIGURES[2], plt, note))
+
+    fig, ax = plt.subplots(figsize=(width, 4.2))
+    cells = {
+        (c["scenario"], c["label"]): (c["replay_regret"], c["replay_regret_sem"])
+        for c in summary["by_scenario"]
+    }
+    _grouped_bars(
+        ax,
+        summary["scenarios"],
+        methods,
+        cells,
+        "Replay regret by scenario (mean ± SEM across utterances)",
+        "θ*-return lost in replay (lower is better)",
+    )
+    ax.axhline(0.0, color="black", linewidth=0.8)
+    paths.append(_save(fig, out_dir / FIGURES[3], plt, note))
     return paths
 
 

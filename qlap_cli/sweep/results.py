@@ -1,5 +1,5 @@
-"""``results.csv``: one row per (scenario, method, utterance, seed), rewritten atomically so an
-interrupted sweep always leaves a valid file.
+"""``results.csv``: one row per (scenario, method, overrides, utterance, seed), rewritten
+atomically so an interrupted sweep always leaves a valid file.
 
 A file edited or damaged by hand is read as far as it can be trusted: a line with more or fewer
 fields than the header (a truncated last line, a stray comma) is left out with a warning, so its
@@ -17,13 +17,25 @@ from qlap_cli.errors import QlapError
 from qlap_cli.sweep.plan import Job
 
 RESULTS = "results.csv"
-KEY_COLUMNS = ("scenario", "method", "utterance", "seed")
-TEXT_COLUMNS = (*KEY_COLUMNS, "status", "error", "fallback_reasons", "fingerprint")
+KEY_COLUMNS = ("scenario", "method", "overrides", "utterance", "seed")
+# Files written before sweeps had axes have no overrides column: those rows have none.
+REQUIRED_COLUMNS = ("scenario", "method", "utterance", "seed")
+TEXT_COLUMNS = (
+    *KEY_COLUMNS,
+    "status",
+    "error",
+    "fallback_reasons",
+    "flipped_features",
+    "replay_error",
+    "fingerprint",
+)
 
 
 def result_columns(data: dict[str, Any], wall_s: float) -> dict[str, Any]:
     """The result columns of one finished episode, from its run result contract (a result
-    written before results had a status counts as ``ok``)."""
+    written before results had a status counts as ``ok``; one written before a measure
+    existed simply lacks its columns)."""
+    flipped = data.get("sign_flips")
     return {
         "status": data.get("status", "ok"),
         "error": data.get("error", ""),
@@ -31,19 +43,41 @@ def result_columns(data: dict[str, Any], wall_s: float) -> dict[str, Any]:
         "nmse_mean": data["nmse_mean"],
         **{f"nmse_after_{i + 1}": x for i, x in enumerate(data["nmse_per_update"])},
         "regret": data.get("regret", ""),
+        **replay_columns(data.get("replay")),
+        **({} if flipped is None else {"sign_flips": len(flipped)}),
+        **({} if flipped is None else {"flipped_features": " ".join(flipped)}),
         "fallbacks": len(data["fallbacks"]),
         "fallback_reasons": " | ".join(f["reason"] for f in data["fallbacks"]),
         "wall_s": wall_s,
         **{f"w_{k}": v for k, v in data["final_weights"].items()},
+        **{f"err_{k}": v for k, v in data.get("weight_errors", {}).items()},
     }
 
 
+def replay_columns(replay: dict[str, Any] | None) -> dict[str, float]:
+    """The replay's numbers as columns (same seed, and held-out seeds if any)."""
+    if replay is None:
+        return {}
+    if "error" in replay:
+        return {"replay_error": replay["error"]}
+    out = {
+        "replay_return": replay["return"],
+        "replay_oracle_return": replay["oracle_return"],
+        "replay_regret": replay["regret"],
+    }
+    held = replay.get("held_out")
+    if held:
+        out["replay_regret_held_out"] = held["regret"]
+        out["replay_return_held_out"] = held["return"]
+    return out
+
+
 def row_key(row: dict[str, Any]) -> tuple[str, ...]:
-    return tuple(str(row[k]) for k in KEY_COLUMNS)
+    return tuple(str(row.get(k) or "") for k in KEY_COLUMNS)
 
 
 def job_keys(job: Job) -> list[tuple[str, ...]]:
-    return [(job.scenario, job.method, u, str(job.seed)) for u in job.reported_under]
+    return [(job.scenario, job.method, job.overrides, u, str(job.seed)) for u in job.reported_under]
 
 
 def read_results(path: Path, *, warn: Callable[[str], None] | None = None) -> list[dict[str, Any]]:
@@ -62,16 +96,18 @@ def read_results(path: Path, *, warn: Callable[[str], None] | None = None) -> li
         raise QlapError(
             f"{path}: cannot read the results ({err}); move it away to start afresh"
         ) from None
-    if header and not set(KEY_COLUMNS) <= set(header):
-        raise QlapError(f"{path}: is not a qlap results file (no {', '.join(KEY_COLUMNS)} columns)")
+    if header and not set(REQUIRED_COLUMNS) <= set(header):
+        raise QlapError(
+            f"{path}: is not a qlap results file (no {', '.join(REQUIRED_COLUMNS)} columns)"
+        )
     rows = []
     for line, fields in lines:
         row = dict(zip(header, fields, strict=False))
         problem = None
         if len(fields) != len(header):
             problem = f"has {len(fields)} fields where the header has {len(header)}"
-        elif not all(row[k] for k in KEY_COLUMNS):
-            problem = f"has an empty {'/'.join(k for k in KEY_COLUMNS if not row[k])}"
+        elif not all(row[k] for k in REQUIRED_COLUMNS):
+            problem = f"has an empty {'/'.join(k for k in REQUIRED_COLUMNS if not row[k])}"
         if problem is not None:
             if warn is not None:
                 warn(f"{path}: line {line} {problem}; left out, so its episode runs again")
@@ -96,7 +132,9 @@ def write_results(path: Path, rows: Iterable[dict[str, Any]]) -> None:
     from qlap_cli.outputs import atomic_write_text, csv_text
 
     rows = list(rows)
-    columns: dict[str, None] = dict.fromkeys([*KEY_COLUMNS, "status", "error", "nmse", "nmse_mean"])
+    columns: dict[str, None] = dict.fromkeys(
+        [*KEY_COLUMNS, "status", "error", "nmse", "nmse_mean", "replay_regret"]
+    )
     for row in rows:
         columns.update(dict.fromkeys(row))
     table = [{c: row.get(c, "") for c in columns} for row in rows]

@@ -1,8 +1,10 @@
 """Aggregates of a sweep's rows, as the paper reports them (pure: rows in, tables out).
 
-Every mean is over ``ok`` rows only. ``degraded`` rows (a correction fell back to the
-physical-only step, so the rule was not applied as specified) and ``failed`` rows are left out
-of it and counted beside it, per cell, so a table never passes off a fallback as the method.
+Rows are grouped by scenario, method and setting (the ``overrides`` column); a method at a
+non-default setting is labelled ``method (overrides)`` in tables and figures. Every mean is
+over ``ok`` rows only. ``degraded`` rows (a correction fell back to the physical-only step, so
+the rule was not applied as specified) and ``failed`` rows are left out of it and counted
+beside it, per cell, so a table never passes off a fallback as the method.
 """
 
 from __future__ import annotations
@@ -13,6 +15,19 @@ from collections.abc import Iterable, Sequence
 from typing import Any
 
 import numpy as np
+
+from qlap_cli.errors import QlapError
+
+#: What "the best setting" of a rule may minimise (``--tune-by``).
+TUNE_METRICS = ("nmse", "replay_regret")
+#: What a cell is keyed by besides its group: the rule and its setting.
+VARIANT = ("method", "overrides")
+
+
+def tune_metric(name: str) -> str:
+    if name not in TUNE_METRICS:
+        raise QlapError(f"--tune-by {name}: choose one of {', '.join(TUNE_METRICS)}")
+    return name
 
 
 def mean_sem(values: Sequence[float]) -> tuple[float, float]:
@@ -26,12 +41,17 @@ def mean_sem(values: Sequence[float]) -> tuple[float, float]:
     return float(arr[0] + shifted.mean()), sem
 
 
-def _ok(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
-    return [r for r in rows if r.get("status") == "ok" and _finite(r.get("nmse"))]
+def label(method: str, overrides: str) -> str:
+    """How tables name a method at a setting: ``phri (learning.lr.phri=2)``."""
+    return f"{method} ({overrides})" if overrides else method
 
 
 def _finite(value: Any) -> bool:
-    return isinstance(value, int | float) and math.isfinite(value)
+    return isinstance(value, int | float) and not isinstance(value, bool) and math.isfinite(value)
+
+
+def _ok(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    return [r for r in rows if r.get("status") == "ok" and _finite(r.get("nmse"))]
 
 
 def _left_out(rows: Iterable[dict[str, Any]], *keys: str) -> dict[tuple, dict[str, int]]:
@@ -50,84 +70,168 @@ def _order(values: Iterable[str]) -> list[str]:
     return list(dict.fromkeys(values))
 
 
+def _order_keys(rows: Iterable[dict[str, Any]], *keys: str) -> list[tuple]:
+    return list(dict.fromkeys(tuple(r.get(k) for k in keys) for r in rows))
+
+
+def _with_overrides(rows: Iterable[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Rows with an ``overrides`` text ("" for the defaults, and in files made before sweeps
+    had axes)."""
+    return [{**r, "overrides": str(r.get("overrides") or "")} for r in rows]
+
+
+def _describe(method: str, overrides: str) -> dict[str, str]:
+    return {"method": method, "overrides": overrides, "label": label(method, overrides)}
+
+
+def _across_utterances(rows: Sequence[dict[str, Any]], metric: str) -> tuple[float, float]:
+    """Mean over seeds per utterance, then mean ± SEM across utterances (the paper's way)."""
+    per_utt: dict[str, list[float]] = defaultdict(list)
+    for r in rows:
+        if _finite(r.get(metric)):
+            per_utt[r["utterance"]].append(float(r[metric]))
+    return mean_sem([float(np.mean(v)) for v in per_utt.values()])
+
+
 def by_scenario(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """NMSE per (scenario, method): mean over seeds per utterance, then mean ± SEM across
-    utterances (the paper's per-scenario table)."""
-    cells: dict[tuple[str, str], dict[str, list[float]]] = defaultdict(lambda: defaultdict(list))
-    left = _left_out(rows, "scenario", "method")
-    for key in _order_keys(rows, "scenario", "method"):
-        cells[key]  # every group gets a cell, even one with no ok row
+    """NMSE and replay regret per (scenario, method, setting): mean over seeds per utterance,
+    then mean ± SEM across utterances (the paper's per-scenario table); NaN where no ok row
+    has the measure."""
+    rows = _with_overrides(rows)
+    keys = ("scenario", *VARIANT)
+    cells: dict[tuple, list[dict[str, Any]]] = {k: [] for k in _order_keys(rows, *keys)}
     for r in _ok(rows):
-        cells[(r["scenario"], r["method"])][r["utterance"]].append(r["nmse"])
+        cells[tuple(r[k] for k in keys)].append(r)
+    left = _left_out(rows, *keys)
     out = []
-    for (scenario, method), per_utt in cells.items():
-        mean, sem = mean_sem([float(np.mean(v)) for v in per_utt.values()])
-        n = sum(len(v) for v in per_utt.values())
+    for (scenario, method, overrides), mine in cells.items():
+        nmse, sem = _across_utterances(mine, "nmse")
+        regret, regret_sem = _across_utterances(mine, "replay_regret")
+        flips = [r["sign_flips"] for r in mine if _finite(r.get("sign_flips"))]
         out.append(
             {
                 "scenario": scenario,
-                "method": method,
-                "nmse": mean,
+                **_describe(method, overrides),
+                "nmse": nmse,
                 "sem": sem,
-                "utterances": len(per_utt),
-                "episodes": n,
-                **left.get((scenario, method), {"degraded": 0, "failed": 0}),
+                "replay_regret": regret,
+                "replay_regret_sem": regret_sem,
+                "sign_flips": float(np.mean(flips)) if flips else math.nan,
+                "utterances": len({r["utterance"] for r in mine}),
+                "episodes": len(mine),
+                **left.get((scenario, method, overrides), {"degraded": 0, "failed": 0}),
             }
         )
     return out
 
 
-def _order_keys(rows: Iterable[dict[str, Any]], *keys: str) -> list[tuple]:
-    return list(dict.fromkeys(tuple(r.get(k) for k in keys) for r in rows))
-
-
 def by_utterance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """NMSE per (utterance, method), mean ± SEM over scenarios and seeds (robustness table)."""
-    cells: dict[tuple[str, str], list[float]] = {
-        key: [] for key in _order_keys(rows, "utterance", "method")
-    }
+    """NMSE per (utterance, method, setting), mean ± SEM over scenarios and seeds."""
+    rows = _with_overrides(rows)
+    keys = ("utterance", *VARIANT)
+    cells: dict[tuple, list[float]] = {k: [] for k in _order_keys(rows, *keys)}
     for r in _ok(rows):
-        cells[(r["utterance"], r["method"])].append(r["nmse"])
-    left = _left_out(rows, "utterance", "method")
-    return [
-        {
-            "utterance": u,
-            "method": m,
-            "nmse": mean_sem(v)[0],
-            "sem": mean_sem(v)[1],
-            "episodes": len(v),
-            **left.get((u, m), {"degraded": 0, "failed": 0}),
-        }
-        for (u, m), v in cells.items()
-    ]
-
-
-def convergence(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Mean ± SEM NMSE after each intervention, per method (the paper's Fig. 3b)."""
+        cells[tuple(r[k] for k in keys)].append(r["nmse"])
+    left = _left_out(rows, *keys)
     out = []
-    ok = _ok(rows)
-    for method in _order(r["method"] for r in ok):
-        mine = [r for r in ok if r["method"] == method]
-        k = 1
-        curve = []
-        while any(isinstance(r.get(f"nmse_after_{k}"), int | float) for r in mine):
-            mean, sem = mean_sem(
-                [
-                    r[f"nmse_after_{k}"]
-                    for r in mine
-                    if isinstance(r.get(f"nmse_after_{k}"), int | float)
-                ]
-            )
-            curve.append({"after": k, "nmse": mean, "sem": sem})
-            k += 1
-        out.append({"method": method, "curve": curve, "episodes": len(mine)})
+    for (utterance, method, overrides), values in cells.items():
+        mean, sem = mean_sem(values)
+        out.append(
+            {
+                "utterance": utterance,
+                **_describe(method, overrides),
+                "nmse": mean,
+                "sem": sem,
+                "episodes": len(values),
+                **left.get((utterance, method, overrides), {"degraded": 0, "failed": 0}),
+            }
+        )
     return out
 
 
-def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
+def convergence(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """Mean ± SEM NMSE after each intervention, per method and setting (the paper's Fig. 3b)."""
+    out = []
+    ok = _ok(_with_overrides(rows))
+    for method, overrides in _order_keys(ok, *VARIANT):
+        mine = [r for r in ok if (r["method"], r["overrides"]) == (method, overrides)]
+        k = 1
+        curve = []
+        while any(_finite(r.get(f"nmse_after_{k}")) for r in mine):
+            mean, sem = mean_sem(
+                [r[f"nmse_after_{k}"] for r in mine if _finite(r.get(f"nmse_after_{k}"))]
+            )
+            curve.append({"after": k, "nmse": mean, "sem": sem})
+            k += 1
+        out.append({**_describe(method, overrides), "curve": curve, "episodes": len(mine)})
+    return out
+
+
+def best_settings(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """For each method and each :data:`TUNE_METRICS` metric, the setting with the lowest value,
+    per scenario and over all scenarios (the mean of the per-scenario values, among settings
+    every scenario ran)."""
+    out = []
+    scenarios = _order(c["scenario"] for c in cells)
+    for method in _order(c["method"] for c in cells):
+        mine = [c for c in cells if c["method"] == method]
+        for metric in TUNE_METRICS:
+            for scenario in scenarios:
+                pick = _lowest([c for c in mine if c["scenario"] == scenario], metric)
+                if pick is not None:
+                    out.append(_best(scenario, method, metric, pick["overrides"], pick[metric]))
+            per_setting: dict[str, list[float]] = defaultdict(list)
+            for c in mine:
+                if _finite(c[metric]):
+                    per_setting[c["overrides"]].append(c[metric])
+            overall = [
+                {"overrides": o, metric: float(np.mean(v))}
+                for o, v in per_setting.items()
+                if len(v) == len(scenarios)
+            ]
+            pick = _lowest(overall, metric)
+            if pick is not None:
+                out.append(_best(None, method, metric, pick["overrides"], pick[metric]))
+    return out
+
+
+def _lowest(cells: Sequence[dict[str, Any]], metric: str) -> dict[str, Any] | None:
+    finite = [c for c in cells if _finite(c[metric])]
+    return min(finite, key=lambda c: c[metric]) if finite else None
+
+
+def _best(scenario: str | None, method: str, metric: str, overrides: str, value: float):
+    return {
+        "scenario": scenario,
+        "method": method,
+        "metric": metric,
+        "overrides": overrides,
+        "value": value,
+    }
+
+
+def tuned(
+    cells: Sequence[dict[str, Any]], best: Sequence[dict[str, Any]], metric: str
+) -> list[dict[str, Any]]:
+    """Each method at its best setting by ``metric``, per scenario (empty when no method ran
+    at more than one setting)."""
+    if len({(c["method"], c["overrides"]) for c in cells}) == len({c["method"] for c in cells}):
+        return []
+    chosen = {
+        (b["scenario"], b["method"]): b["overrides"]
+        for b in best
+        if b["metric"] == metric and b["scenario"] is not None
+    }
+    return [c for c in cells if chosen.get((c["scenario"], c["method"])) == c["overrides"]]
+
+
+def summarise(rows: Sequence[dict[str, Any]], tune_by: str = "nmse") -> dict[str, Any]:
     """Counts and tables of ``rows``; NaN stands for a mean with no ok row (null in JSON)."""
+    rows = _with_overrides(rows)
     left = _left_out(rows)
     counts = left.get((), {"degraded": 0, "failed": 0})
+    cells = by_scenario(rows)
+    best = best_settings(cells)
     return {
         "episodes": len(rows),
         "ok": len(rows) - counts["degraded"] - counts["failed"],
@@ -136,8 +240,12 @@ def summarise(rows: Sequence[dict[str, Any]]) -> dict[str, Any]:
         "means_over": "ok rows only; degraded and failed rows are left out and counted",
         "scenarios": _order(r["scenario"] for r in rows),
         "methods": _order(r["method"] for r in rows),
+        "labels": _order(label(r["method"], r["overrides"]) for r in rows),
         "utterances": _order(r["utterance"] for r in rows),
-        "by_scenario": by_scenario(rows),
+        "by_scenario": cells,
         "by_utterance": by_utterance(rows),
         "convergence": convergence(rows),
+        "best": best,
+        "tune_by": tune_by,
+        "tuned": tuned(cells, best, tune_by),
     }

@@ -34,31 +34,36 @@ LANGUAGE = ("qlap_cli.chat", "qlap_cli.prompts", "qlap_prompts")
 _digests: dict[tuple[str, int, int], str] = {}
 
 
-def code_fingerprint(domain: str, updater: Updater, backend: str | None) -> str:
-    """A short hash of the code behind one (domain, rule, backend) episode: qlap's core, each
-    plugin's distribution and version, and the source of the packages that define the domain,
-    the rule (following composed rules to their parts) and, for language rules, the backend."""
+def code_fingerprint(
+    domain: str, updater: Updater, backend: str | None, human: str = "expert"
+) -> str:
+    """A short hash of the code behind one (domain, rule, backend, simulated person) episode:
+    qlap's core, each plugin's distribution and version, and the source of the packages that
+    define the domain, the rule (following composed rules to their parts), the human model
+    and, for language rules, the backend."""
     digest = hashlib.sha256(f"qlap {__version__}".encode())
     modules = [*CORE, *_entry_modules("register_domains", domain)]
     modules += _entry_modules("register_updaters", updater.name)
     modules += [m for fn in _functions(updater.delta) for m in _modules_of(fn)]
+    modules += ["qlap_cli.humans", *_entry_modules("register_humans", human)]
     if backend is not None:
         modules += [*_entry_modules("register_llm_backends", backend), *LANGUAGE]
     for module in dict.fromkeys(modules):
         digest.update(f"\0{module}".encode())
         for path in _source_files(module):
             digest.update(_file_digest(path).encode())
-    for owner in dict.fromkeys(_owners(domain, updater.name, backend)):
+    for owner in dict.fromkeys(_owners(domain, updater.name, backend, human)):
         about = plugins.info(owner)
         digest.update(f"\0{owner} {about.distribution} {about.version}".encode())
     return digest.hexdigest()[:12]
 
 
-def _owners(domain: str, rule: str, backend: str | None) -> Iterator[str]:
+def _owners(domain: str, rule: str, backend: str | None, human: str) -> Iterator[str]:
     for hook, name in (
         ("register_domains", domain),
         ("register_updaters", rule),
         ("register_llm_backends", backend),
+        ("register_humans", human),
     ):
         registry = plugins.registry(hook)
         if name is not None and name in registry:

@@ -333,7 +333,7 @@ def test_set_adds_a_grid_axis_with_an_overrides_column(tmp_path):
     assert "6 episodes run" in result.output
     rows = read_rows(out)
     assert len(rows) == 8
-    assert list(rows[0])[:5] == ["scenario", "method", "overrides", "utterance", "seed"]
+    assert list(rows[0])[:6] == ["scenario", "method", "human", "overrides", "utterance", "seed"]
     by = {(r["method"], r["overrides"], r["utterance"]): r for r in rows}
     slow = by[("phri", "learning.lr.phri=0.5", "Be careful.")]
     fast = by[("phri", "learning.lr.phri=2", "Be careful.")]

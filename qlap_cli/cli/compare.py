@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from qlap_cli import assemble
+from qlap_cli import assemble, humans
 from qlap_cli.cli.common import (
     ApiBaseOpt,
     BackendOpt,
@@ -117,11 +117,20 @@ def compare_command(
             "each rule at its best setting (see --tune-by); repeatable.",
         ),
     ] = None,
+    human: Annotated[
+        str | None,
+        typer.Option(
+            "--human",
+            help="A grid axis over simulated people, NAME[,NAME…] (e.g. expert,noisy,silent; "
+            "see docs/humans.md): each replaces the scenario's human: block at its defaults; "
+            "more than one also draws robustness.png.",
+        ),
+    ] = None,
     tune_by: TuneByOpt = "nmse",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
-    """Run every (scenario, method, setting, utterance, seed) episode; resume where a run
-    stopped.
+    """Run every (scenario, method, human, setting, utterance, seed) episode; resume where a
+    run stopped.
 
     Exits 1 when any row is degraded (a correction fell back to the physical-only step) or
     failed; rerunning the same command retries exactly those rows.
@@ -149,6 +158,13 @@ def compare_command(
     tune_metric = summary.tune_metric(tune_by)
     axes = [plan.parse_axis(text) for text in set_ or []]
     axes += [plan.parse_tune(text, [u.name for u in upds]) for text in tune or []]
+    if human is not None:
+        if any(a.key == plan.HUMAN for a in axes):
+            raise QlapError("give the simulated people with --human or --set human=..., not both")
+        people = plan.human_axis(human)
+        for person in people.values:
+            humans.option(person["name"], scns[0])
+        axes.insert(0, people)  # first, so --set human.sigma=... sets the chosen model's
     _check_axes(scns, upds, axes)
     words = plan.read_utterances(utterances)
     settings = backend_settings(model, api_base, cache, no_cache, offline)
@@ -263,8 +279,8 @@ def _check_axes(scenarios, updaters, axes) -> None:
         for value in axis.values:
             point = ((axis.key, value),)
             flag = "--set " if axis.methods is None else f"--tune {','.join(axis.methods)}:"
-            check(point, flag + plan.label(point))
-    combined = {plan.label(s): s for u in updaters for s in plan.settings_for(axes, u.name)}
+            check(point, flag + plan.describe(point))
+    combined = {plan.describe(s): s for u in updaters for s in plan.settings_for(axes, u.name)}
     for text, setting in combined.items():
         if len(setting) > 1:
             check(setting, f"the setting {text}")

@@ -1,10 +1,11 @@
 """The grid of a sweep: every (scenario, method, setting, utterance, seed) as one :class:`Job`.
 
-A *setting* is one point of the sweep's extra :class:`Axis` values (``--set``, ``--tune``):
-each axis names a key and the values it takes, for every rule or only some. Rules that use
-no language run once per (scenario, setting, seed) and are reported under every utterance.
-Each job carries a fingerprint of what its numbers depend on, so a resumed sweep re-runs what
-changed.
+A *setting* is one point of the sweep's extra :class:`Axis` values (``--human``, ``--set``,
+``--tune``): each axis names a key and the values it takes, for every rule or only some. Rules
+that use no language run once per (scenario, setting, seed) and are reported under every
+utterance; so does every rule with a simulated person who chooses their own words (reported
+under :data:`OWN_WORDS`). Each job carries a fingerprint of what its numbers depend on, so a
+resumed sweep re-runs what changed.
 """
 
 from __future__ import annotations
@@ -69,6 +70,12 @@ def read_utterances(spec: str) -> list[str] | None:
 #: One point of a sweep's axes: (key, value) pairs, in the order the axes were given.
 Setting = tuple[tuple[str, Any], ...]
 
+#: The scenario key the ``--human`` axis sets; its value is the sweep's ``human`` column, not
+#: part of ``overrides``.
+HUMAN = "human"
+#: The utterance of rows whose simulated person chose their own words (``misleading``, ...).
+OWN_WORDS = "(own words)"
+
 
 @dataclass(frozen=True)
 class Axis:
@@ -122,6 +129,15 @@ def parse_tune(text: str, method_names: Sequence[str]) -> Axis:
     return parse_axis(rest, "--tune", frozenset({method}))
 
 
+def human_axis(text: str) -> Axis:
+    """``--human expert,noisy``: each model replaces the scenario's ``human:`` block at its
+    defaults (a later ``--set human.sigma=...`` then sets its parameters)."""
+    names = list(dict.fromkeys(n.strip() for n in text.split(",") if n.strip()))
+    if not names:
+        raise QlapError("--human is empty; give a comma-separated list such as expert,noisy")
+    return Axis(HUMAN, tuple({"name": n} for n in names))
+
+
 def settings_for(axes: Sequence[Axis], method: str) -> list[Setting]:
     """Every setting ``method`` runs at: the product of the axes that apply to it."""
     mine = [a for a in axes if a.applies_to(method)]
@@ -140,8 +156,17 @@ def label_value(value: Any) -> str:
 
 
 def label(setting: Setting) -> str:
-    """The ``overrides`` column of a setting: ``learning.lr.phri=2; learning.k=1.5``."""
-    return "; ".join(f"{key}={label_value(value)}" for key, value in setting)
+    """The ``overrides`` column of a setting: ``learning.lr.phri=2; learning.k=1.5`` (the
+    ``--human`` axis is the ``human`` column instead)."""
+    return "; ".join(f"{key}={label_value(value)}" for key, value in setting if key != HUMAN)
+
+
+def describe(setting: Setting) -> str:
+    """A setting as messages name it: ``human=noisy; human.sigma=0.4``."""
+    return "; ".join(
+        f"{key}={value['name'] if key == HUMAN and isinstance(value, dict) else label_value(value)}"
+        for key, value in setting
+    )
 
 
 @dataclass(frozen=True)
@@ -156,6 +181,7 @@ class Job:
     reported_under: tuple[str, ...]
     fingerprint: str = ""
     setting: Setting = ()
+    human: str = "expert"
 
     @property
     def overrides(self) -> str:
@@ -200,6 +226,7 @@ def plan(
     measures = f"{ROW_FORMAT}:{settings.regret}:{settings.replay_seeds}"
     jobs = []
     for scn in scenarios:
+        codes: dict[tuple[str, str | None, str], str] = {}
         words = utterances if utterances is not None else list(scn.utterances)
         content = Path(scn.path).read_bytes() if scn.path else b""
         chosen = settings.backend or scn.llm.backend
@@ -207,8 +234,12 @@ def plan(
         lm = f"{chosen}:{model or scn.llm.model or ''}@{server}"
         own = [scn.seed + i for i in range(seeds)] if isinstance(seeds, int) else list(seeds)
         for upd in methods:
-            code = code_fingerprint(scn.domain, upd, chosen if upd.uses_language else None)
             for setting in settings_for(axes, upd.name):
+                person, own_words = _person(scn, setting)
+                key = (upd.name, chosen if upd.uses_language else None, person.name)
+                if key not in codes:
+                    codes[key] = code_fingerprint(scn.domain, upd, key[1], person.name)
+                code = codes[key]
                 mark = _fingerprint(
                     content,
                     upd.name,
@@ -216,14 +247,26 @@ def plan(
                     code,
                     label(setting),
                     measures,
+                    json.dumps(person.as_dict(), sort_keys=True, default=str),
                 )
+                said = [OWN_WORDS] if own_words else words
                 for seed in own:
                     at = (scn.name, str(scn.path), upd.name)
-                    if upd.uses_language:
-                        jobs += [Job(*at, u, seed, (u,), mark, setting) for u in words]
+                    if upd.uses_language and not own_words:
+                        jobs += [Job(*at, u, seed, (u,), mark, setting, person.name) for u in said]
                     else:
-                        jobs.append(Job(*at, None, seed, tuple(words), mark, setting))
+                        jobs.append(Job(*at, None, seed, tuple(said), mark, setting, person.name))
     return jobs
+
+
+def _person(scn: Any, setting: Setting) -> tuple[Any, bool]:
+    """The simulated person of ``scn`` at ``setting`` (its ``human:`` block, or what the
+    setting makes of it) and whether they choose their own words."""
+    from qlap_cli import assemble, humans
+
+    touched = any(key == HUMAN or key.startswith(f"{HUMAN}.") for key, _ in setting)
+    person = assemble.scenario(scn.path, setting).human if touched else scn.human
+    return person, humans.model(person.name).own_words
 
 
 def _fingerprint(content: bytes, *parts: str) -> str:

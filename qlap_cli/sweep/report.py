@@ -58,25 +58,59 @@ def print_summary(data: dict[str, Any], console) -> None:
         table.add_column(group)
         for name in labels:
             table.add_column(name, justify="right", overflow="fold")
-        cells = {(c[group], c["label"]): c for c in data[f"by_{group}"]}
-        for name in data[f"{group}s"]:
-            table.add_row(name, *(_cell(cells.get((name, m)), metric, sem) for m in labels))
+        cells = {(c[group], c.get("human", "expert"), c["label"]): c for c in data[f"by_{group}"]}
+        for name, human in summary.table_rows(data, group):
+            table.add_row(
+                summary.with_human(name, human, data),
+                *(_cell(cells.get((name, human, m)), metric, sem) for m in labels),
+            )
         console.print(table)
+    if len(data.get("humans", [])) > 1:
+        _print_robustness(data, console)
 
-    curves = {c["label"]: c["curve"] for c in data["convergence"]}
+    curves = {(c.get("human", "expert"), c["label"]): c["curve"] for c in data["convergence"]}
     steps = max((len(c) for c in curves.values()), default=0)
     table = Table(title="Convergence: mean NMSE after each intervention")
     table.add_column("method")
     for k in range(1, steps + 1):
         table.add_column(f"after {k}", justify="right")
-    for m in labels:
-        table.add_row(m, *(f"{p['nmse']:.4f}" for p in curves.get(m, [])))
+    for human in data.get("humans", ["expert"]):
+        for m in labels:
+            if (human, m) in curves:
+                table.add_row(
+                    summary.with_human(m, human, data),
+                    *(f"{p['nmse']:.4f}" for p in curves[(human, m)]),
+                )
     console.print(table)
     if data["tuned"]:
         _print_tuned(data, console)
     line = left_out_line(data)
     if line:
         console.print(line, style="yellow")
+
+
+def _print_robustness(data: dict[str, Any], console) -> None:
+    """Each rule with each simulated person, over every scenario of the sweep."""
+    from rich.table import Table
+
+    labels = data["labels"]
+    cells = {(c["human"], c["label"]): c for c in data["by_human"]}
+    spread = (
+        "mean over scenarios ± SEM across scenarios"
+        if len(data["scenarios"]) > 1
+        else f"{data['scenarios'][0]}, as by scenario"
+    )
+    for metric, sem, what in (
+        ("nmse", "sem", "NMSE"),
+        ("replay_regret", "replay_regret_sem", "Replay regret"),
+    ):
+        table = Table(title=f"{what} by simulated person ({spread})")
+        table.add_column("human")
+        for name in labels:
+            table.add_column(name, justify="right", overflow="fold")
+        for human in data["humans"]:
+            table.add_row(human, *(_cell(cells.get((human, m)), metric, sem) for m in labels))
+        console.print(table)
 
 
 def _print_tuned(data: dict[str, Any], console) -> None:
@@ -88,18 +122,18 @@ def _print_tuned(data: dict[str, Any], console) -> None:
     table.add_column("scenario")
     for m in data["methods"]:
         table.add_column(m, justify="right")
-    cells = {(c["scenario"], c["method"]): c for c in data["tuned"]}
-    for name in data["scenarios"]:
+    cells = {(c["scenario"], c.get("human", "expert"), c["method"]): c for c in data["tuned"]}
+    for name, human in summary.table_rows(data, "scenario"):
         row = []
         for m in data["methods"]:
-            c = cells.get((name, m))
+            c = cells.get((name, human, m))
             row.append(
                 "—"
                 if c is None
                 else f"{_cell(c)} · {_cell(c, 'replay_regret', 'replay_regret_sem')}\n"
                 + (c["overrides"] or "defaults")
             )
-        table.add_row(name, *row)
+        table.add_row(summary.with_human(name, human, data), *row)
     console.print(table)
 
 

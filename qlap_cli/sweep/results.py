@@ -1,5 +1,5 @@
-"""``results.csv``: one row per (scenario, method, overrides, utterance, seed), rewritten
-atomically so an interrupted sweep always leaves a valid file.
+"""``results.csv``: one row per (scenario, method, human, overrides, utterance, seed),
+rewritten atomically so an interrupted sweep always leaves a valid file.
 
 A file edited or damaged by hand is read as far as it can be trusted: a line with more or fewer
 fields than the header (a truncated last line, a stray comma) is left out with a warning, so its
@@ -17,8 +17,10 @@ from qlap_cli.errors import QlapError
 from qlap_cli.sweep.plan import Job
 
 RESULTS = "results.csv"
-KEY_COLUMNS = ("scenario", "method", "overrides", "utterance", "seed")
-# Files written before sweeps had axes have no overrides column: those rows have none.
+KEY_COLUMNS = ("scenario", "method", "human", "overrides", "utterance", "seed")
+# Files written before sweeps had axes have no overrides column: those rows have none; files
+# written before human models have no human column: their person was the paper's expert.
+DEFAULTS = {"human": "expert"}
 REQUIRED_COLUMNS = ("scenario", "method", "utterance", "seed")
 TEXT_COLUMNS = (
     *KEY_COLUMNS,
@@ -73,11 +75,14 @@ def replay_columns(replay: dict[str, Any] | None) -> dict[str, float]:
 
 
 def row_key(row: dict[str, Any]) -> tuple[str, ...]:
-    return tuple(str(row.get(k) or "") for k in KEY_COLUMNS)
+    return tuple(str(row.get(k) or DEFAULTS.get(k, "")) for k in KEY_COLUMNS)
 
 
 def job_keys(job: Job) -> list[tuple[str, ...]]:
-    return [(job.scenario, job.method, job.overrides, u, str(job.seed)) for u in job.reported_under]
+    return [
+        (job.scenario, job.method, job.human, job.overrides, u, str(job.seed))
+        for u in job.reported_under
+    ]
 
 
 def read_results(path: Path, *, warn: Callable[[str], None] | None = None) -> list[dict[str, Any]]:

@@ -108,6 +108,7 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
         {
             "scenario": job.scenario,
             "method": job.method,
+            "human": job.human,
             "overrides": job.overrides,
             "utterance": u,
             "seed": job.seed,

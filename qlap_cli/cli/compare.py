@@ -275,7 +275,10 @@ def _check_axes(scenarios, updaters, axes) -> None:
             except ScenarioError as err:
                 raise QlapError(f"{flag}: {err}") from None
 
+    people = any(a.key == plan.HUMAN for a in axes)
     for axis in axes:
+        if people and axis.key.startswith(f"{plan.HUMAN}."):
+            continue  # a person's parameter: checked below, with each --human it belongs to
         for value in axis.values:
             point = ((axis.key, value),)
             flag = "--set " if axis.methods is None else f"--tune {','.join(axis.methods)}:"

@@ -1,6 +1,10 @@
 # LM_att: which features the human's words attend to (paper Appendix, "Attention Language Model").
-# Placeholders: $environment, $utterance, $features (one feature_line per feature).
+# Placeholders: $environment, $utterance, $features (one feature_line per feature),
+# $reply_format (the JSON object asked for, keyed by feature name; built from `reply`).
 temperature: 0.1
+# The reply's keys, each an object with one number per feature name, and the symbol standing
+# for that number in $reply_format (the paper asked for lists; small models keep names aligned).
+reply: {gate: g}
 system: |-
   You are an expert in robot control analyzing human interventions. In this task, a human has
   intervened to correct the behavior of a robot and has provided an explanation of the
@@ -12,8 +16,11 @@ system: |-
   Note that a feature may be irrelevant even if it has a large change in value. Only mark features
   that are relevant to the intervention explanation.
 
-  Output STRICT JSON with the single key 'gate': a list of attention gate scores (one per feature,
-  in the order listed, 0.0 or 1.0). NO other keys.
+  Output STRICT JSON with the single key 'gate': an object giving EVERY feature listed, by its
+  name, an attention gate score (0.0 or 1.0). NO other keys.
+
+  OUTPUT (strict JSON, single line):
+  $reply_format
 user: |-
   Environment:
   $environment

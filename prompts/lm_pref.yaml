@@ -1,7 +1,8 @@
 # LM_pref: how the attended features' weights should change, and how sure the model is
 # (paper Appendix, "Preference Language Model"; Algorithm 1 passes LM_att's mask r̂).
-# Placeholders: $environment, $utterance, $features, $weights, $attended.
+# Placeholders: $environment, $utterance, $features, $weights, $attended, $reply_format.
 temperature: 0.3
+reply: {mu: u, confidence: c}
 system: |-
   You are an expert in robot control analyzing human interventions. In this task, a human has
   intervened to correct the behavior of a robot and has provided an explanation of the
@@ -16,10 +17,10 @@ system: |-
   to the robot trajectory. Positive values mean that the human increased the feature value. A
   change shown as "not available" is unknown, not necessarily irrelevant.
 
-  FOR EVERY FEATURE, in the order listed, return ONLY the values in this exact format.
+  FOR EVERY FEATURE, by its name, return ONLY the values in this exact format.
 
   OUTPUT (strict JSON, single line):
-  {"mu": [u1, u2, ..., uN], "confidence": [c1, c2, ..., cN]}
+  $reply_format
 user: |-
   Environment:
   $environment

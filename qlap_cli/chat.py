@@ -1,5 +1,8 @@
 """Backends that talk to a chat language model: render the prompts, parse and repair the reply,
-retry once showing the model its error. Subclasses only implement :meth:`ChatBackend.complete`."""
+retry once showing the model its error. Subclasses only implement :meth:`ChatBackend.complete`.
+
+Replies are asked for as objects keyed by feature name (``{"gate": {"cone_distance": 1, ...}}``):
+small local models miscount lists but keep names aligned."""
 
 from __future__ import annotations
 
@@ -8,11 +11,13 @@ import json
 import re
 import time
 from abc import abstractmethod
+from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any
 
 from qlap_cli import prompts
 from qlap_cli.backends import LanguageBackend, StageResult
-from qlap_cli.errors import InterpretationError
+from qlap_cli.errors import BackendError, InterpretationError
 from qlap_cli.interpretation import MU_LIMIT, InterpretationRequest, validate_vector
 
 _FENCE = re.compile(r"^\s*```.*$", re.MULTILINE)
@@ -55,49 +60,83 @@ def parse_reply(text: str) -> tuple[dict[str, Any], list[str]]:
     return value, repairs
 
 
+#: The range of every feature's number under each reply key.
+RANGES = {"gate": (0.0, 1.0), "mu": (-MU_LIMIT, MU_LIMIT), "confidence": (0.0, 1.0)}
+
+
+@dataclass(frozen=True)
+class ReplyFormat:
+    """The JSON object a stage asks for: ``name`` (the prompt template's) and its JSON
+    ``schema``, for backends whose server can constrain its reply to one."""
+
+    name: str
+    schema: Mapping[str, Any]
+
+
+def retry_message(error: InterpretationError, template: str, names: tuple[str, ...]) -> str:
+    """What the model is told after a reply that could not be used: what was wrong, and the
+    exact object wanted, every feature by name in order."""
+    return (
+        f"Your reply could not be used: {error}. Answer again with only this JSON object, "
+        f"one number for each of the {len(names)} features, by name, in this order "
+        f"({', '.join(names)}):\n{prompts.reply_format(template, names)}"
+    )
+
+
 class ChatBackend(LanguageBackend):
     """A language backend on top of a chat-completion call."""
 
     retries_on_bad_reply = 1
 
     @abstractmethod
-    def complete(self, messages: list[dict[str, str]], *, temperature: float) -> str:
-        """The model's text reply to ``messages`` (JSON reply format requested)."""
+    def complete(
+        self,
+        messages: list[dict[str, str]],
+        *,
+        temperature: float,
+        reply: ReplyFormat | None = None,
+        seed: int | None = None,
+    ) -> str:
+        """The model's text reply to ``messages``: one JSON object, constrained to
+        ``reply.schema`` where the backend can ask for that; ``seed`` makes sampling repeatable
+        where the backend supports it."""
 
     def attend(self, request: InterpretationRequest) -> StageResult:
-        return self._ask(prompts.ATTENTION_PROMPT, request, {"gate": (0.0, 1.0)})
+        return self._ask(prompts.ATTENTION_PROMPT, request)
 
     def prefer(self, request: InterpretationRequest) -> StageResult:
-        return self._ask(
-            prompts.PREFERENCE_PROMPT,
-            request,
-            {"mu": (-MU_LIMIT, MU_LIMIT), "confidence": (0.0, 1.0)},
-        )
+        return self._ask(prompts.PREFERENCE_PROMPT, request)
 
-    def _ask(
-        self, template: str, request: InterpretationRequest, keys: dict[str, tuple[float, float]]
-    ) -> StageResult:
+    def _ask(self, template: str, request: InterpretationRequest) -> StageResult:
         messages = prompts.render(template, request)
+        names = request.feature_names
+        keys = prompts.reply_keys(template)
+        reply_format = ReplyFormat(template, prompts.reply_schema(template, names))
         trace: dict[str, Any] = {
             "prompt_hash": prompts.messages_hash(messages),
             "replies": [],
             "repairs": [],
             "latency_s": [],
         }
-        names = request.feature_names
         attempt = 0
         while True:
             attempt += 1
             started = time.perf_counter()
-            reply = self.complete(messages, temperature=prompts.temperature(template))
+            try:
+                reply = self.complete(
+                    messages,
+                    temperature=prompts.temperature(template),
+                    reply=reply_format,
+                    seed=request.seed,
+                )
+            except BackendError as err:
+                err.trace = trace  # the replies before a failed call, for the post-mortem
+                raise
             trace["latency_s"].append(round(time.perf_counter() - started, 4))
             trace["replies"].append(reply)
             try:
                 value, repairs = parse_reply(reply)
-                values = {
-                    key: validate_vector(value.get(key), names, key, low=lo, high=hi)
-                    for key, (lo, hi) in keys.items()
-                }
+                values = {key: _validated(value.get(key), names, key) for key in keys}
             except InterpretationError as err:
                 if attempt > self.retries_on_bad_reply:
                     raise InterpretationError(
@@ -106,12 +145,13 @@ class ChatBackend(LanguageBackend):
                 messages = [
                     *messages,
                     {"role": "assistant", "content": str(reply)},
-                    {
-                        "role": "user",
-                        "content": f"Your reply could not be used: {err}. Answer again with only "
-                        f"the JSON object, keys {', '.join(keys)}, {len(names)} numbers each.",
-                    },
+                    {"role": "user", "content": retry_message(err, template, names)},
                 ]
                 continue
             trace["repairs"].extend(repairs)
             return StageResult(values={k: v.tolist() for k, v in values.items()}, trace=trace)
+
+
+def _validated(value: Any, names: tuple[str, ...], key: str):
+    low, high = RANGES.get(key, (None, None))
+    return validate_vector(value, names, key, low=low, high=high)

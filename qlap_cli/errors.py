@@ -51,4 +51,12 @@ class InterpretationError(QlapError):
 
 
 class BackendError(QlapError):
-    """A language backend failed to answer (network, key, server)."""
+    """A language backend failed to answer (network, key, server).
+
+    ``trace`` holds what the stage had sent and received before the failure, as for
+    :class:`InterpretationError`.
+    """
+
+    def __init__(self, message: str, *, trace: Mapping[str, Any] | None = None) -> None:
+        super().__init__(message)
+        self.trace = dict(trace) if trace else {}

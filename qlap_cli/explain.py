@@ -6,14 +6,17 @@ from typing import Any
 
 import numpy as np
 
+from qlap_cli.errors import BackendError, InterpretationError
 from qlap_cli.interpretation import Interpretation
 from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import Scenario
 from qlap_cli.serialize import jsonable
 from qlap_cli.updaters import FULL, UpdateInputs, Updater
 
-#: Rules whose Δθ ``qlap parse`` shows, in this order (oracle needs no words, so it is left out).
-PARSE_METHODS = ("phri", "masked", "language-only", "quicklap", "quicklap-reference", "no-context")
+#: Rules whose Δθ ``qlap parse`` shows, in this order (oracle needs no words, so it is left out;
+#: no-context only when asked for, as its reading without ΔΦ costs two more model calls).
+PARSE_METHODS = ("phri", "masked", "language-only", "quicklap", "quicklap-reference")
+NO_CONTEXT = "no-context"
 
 
 def explain(
@@ -25,18 +28,28 @@ def explain(
     weights: np.ndarray,
 ) -> dict[str, Any]:
     """Interpret ``utterance`` with and (for rules that withhold it) without ΔΦ, then apply each
-    rule in ``updaters``. The result is plain JSON-ready data."""
+    rule in ``updaters``. The result is plain JSON-ready data.
+
+    A failure of the reading with ΔΦ raises; a failure of the reading without it is reported
+    under ``no_context`` (``error``, ``trace``) and only the rules needing it go without Δθ.
+    """
     from qlap_updaters import rules
 
     with_context = interpreter.interpret(utterance, dphi, weights, stages=FULL)
     without_context: Interpretation | None = None
+    no_context_failure: dict[str, Any] | None = None
     names = scn.feature_names
     delta: dict[str, dict[str, float]] = {}
     for name, upd in updaters.items():
         interp = with_context
         if upd.uses_language and not upd.context:
+            if without_context is None and no_context_failure is None:
+                try:
+                    without_context = interpreter.interpret(utterance, None, weights, stages=FULL)
+                except (InterpretationError, BackendError) as err:
+                    no_context_failure = {"error": str(err), "trace": jsonable(err.trace)}
             if without_context is None:
-                without_context = interpreter.interpret(utterance, None, weights, stages=FULL)
+                continue
             interp = without_context
         inputs = UpdateInputs(
             theta=weights,
@@ -73,5 +86,10 @@ def explain(
         "trace": jsonable(with_context.trace),
     }
     if without_context is not None:
-        out["no_context"] = without_context.as_dict(names)
+        out["no_context"] = {
+            **without_context.as_dict(names),
+            "trace": jsonable(without_context.trace),
+        }
+    elif no_context_failure is not None:
+        out["no_context"] = no_context_failure
     return out

@@ -28,7 +28,8 @@ class InterpretationRequest:
 
     ``dphi`` is ``None`` when the method withholds the physical context (No-Context baseline).
     ``gate`` is filled in for the preference stage with the attention stage's answer (paper
-    Algorithm 1 passes r̂ to LM_pref).
+    Algorithm 1 passes r̂ to LM_pref). ``seed`` (the episode's) makes a sampling model's answer
+    repeatable where the backend supports it.
     """
 
     utterance: str
@@ -37,6 +38,7 @@ class InterpretationRequest:
     weights: np.ndarray
     environment: str = ""
     gate: np.ndarray | None = None
+    seed: int | None = None
 
     @property
     def feature_names(self) -> tuple[str, ...]:
@@ -93,8 +95,12 @@ def validate_vector(
                 f"'{key}' has {len(value)} values but there are {len(names)} features"
             )
         items = list(value)
+    elif value is None:
+        raise InterpretationError(f"the reply has no '{key}'")
     else:
-        raise InterpretationError(f"'{key}' must be a list of {len(names)} numbers")
+        raise InterpretationError(
+            f"'{key}' must be an object with a number for each of the {len(names)} features"
+        )
     out = np.empty(len(names))
     for i, (name, item) in enumerate(zip(names, items, strict=True)):
         if isinstance(item, bool) or not isinstance(item, int | float):

@@ -64,6 +64,43 @@ def feature_block(template: dict[str, Any], request: InterpretationRequest, wher
     return "\n".join(lines)
 
 
+def reply_keys(name: str) -> tuple[str, ...]:
+    """The keys template ``name`` asks the model for (``gate``; ``mu``, ``confidence``)."""
+    reply = load_template(name).get("reply")
+    if not isinstance(reply, dict) or not reply:
+        raise QlapError(f"prompt template prompts/{name}.yaml has no 'reply' mapping")
+    return tuple(reply)
+
+
+def reply_format(name: str, names: tuple[str, ...]) -> str:
+    """The reply template ``name`` asks for, one entry per feature name, each value a symbol:
+    ``{"gate": {"speed_desirability": g1, ...}}``."""
+    reply = load_template(name)["reply"]
+    parts = []
+    for key in reply_keys(name):
+        entries = ", ".join(f'"{n}": {reply[key]}{i}' for i, n in enumerate(names, 1))
+        parts.append(f'"{key}": {{{entries}}}')
+    return "{" + ", ".join(parts) + "}"
+
+
+def reply_schema(name: str, names: tuple[str, ...]) -> dict[str, Any]:
+    """A JSON schema of that reply: exactly these keys, each exactly these feature names with a
+    number (ranges are checked on the reply, as not every server's schema support has them)."""
+    per_feature = {
+        "type": "object",
+        "properties": {n: {"type": "number"} for n in names},
+        "required": list(names),
+        "additionalProperties": False,
+    }
+    keys = reply_keys(name)
+    return {
+        "type": "object",
+        "properties": dict.fromkeys(keys, per_feature),
+        "required": list(keys),
+        "additionalProperties": False,
+    }
+
+
 def render(name: str, request: InterpretationRequest) -> list[dict[str, str]]:
     """Chat messages (system, user) for template ``name`` and ``request``."""
     template = load_template(name)
@@ -72,6 +109,7 @@ def render(name: str, request: InterpretationRequest) -> list[dict[str, str]]:
         "environment": request.environment or "(not described)",
         "utterance": request.utterance,
         "features": feature_block(template, request, where),
+        "reply_format": reply_format(name, request.feature_names),
     }
     if "weight_line" in template:
         values["weights"] = "\n".join(

@@ -119,7 +119,9 @@ def run(
             domain, scn.demonstrator, scn.episode.windows, scn.episode.steps, words
         )
     interpreter = (
-        Interpreter(backend, scn.features, scn.environment) if updater.uses_language else None
+        Interpreter(backend, scn.features, scn.environment, seed=seed)
+        if updater.uses_language
+        else None
     )
     interpretations: list[dict[str, Any] | None] = []
     fallbacks: list[dict[str, Any]] = []

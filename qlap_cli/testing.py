@@ -6,7 +6,7 @@ from collections import deque
 from collections.abc import Iterable
 from typing import ClassVar
 
-from qlap_cli.chat import ChatBackend
+from qlap_cli.chat import ChatBackend, ReplyFormat
 
 
 class ScriptedChat(ChatBackend):
@@ -18,8 +18,17 @@ class ScriptedChat(ChatBackend):
         self.replies = deque(replies)
         self.history: list[dict] = []
 
-    def complete(self, messages: list[dict[str, str]], *, temperature: float) -> str:
-        self.history.append({"messages": messages, "temperature": temperature})
+    def complete(
+        self,
+        messages: list[dict[str, str]],
+        *,
+        temperature: float,
+        reply: ReplyFormat | None = None,
+        seed: int | None = None,
+    ) -> str:
+        self.history.append(
+            {"messages": messages, "temperature": temperature, "reply": reply, "seed": seed}
+        )
         if not self.replies:
             raise AssertionError("ScriptedChat ran out of replies")
         return self.replies.popleft()

@@ -23,6 +23,9 @@ def _isolated_env(monkeypatch, tmp_path):
         "QLAP_LLM_RETRIES",
     ):
         monkeypatch.delenv(var, raising=False)
+    from qlap_litellm.backend import forget_endpoints  # litellm itself is imported lazily
+
+    forget_endpoints()
 
 
 @pytest.fixture

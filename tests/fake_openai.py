@@ -3,6 +3,11 @@
 It answers LM_att prompts with a scripted gate and LM_pref prompts with a scripted μ and
 confidence, and can be told to misbehave first (HTTP errors, malformed replies, slow answers).
 Every request is recorded, so a test can count exactly what reached the "network".
+
+It lists its models at ``GET /v1/models`` (and llama-server's slot count at ``GET /props``), and
+can play the reply-format dialect of a real server (:data:`SERVERS`): which ways of asking for a
+JSON schema it rejects, and with what status. Asked with a schema, it answers keyed by feature
+name, as a grammar-constrained server does.
 """
 
 from __future__ import annotations
@@ -17,6 +22,25 @@ from typing import Any
 
 CHAT = "/v1/chat/completions"
 TRANSCRIPTIONS = "/v1/audio/transcriptions"
+MODELS = "/v1/models"
+PROPS = "/props"
+
+#: How real servers answer each way of asking for a schema-shaped reply (the dialect names are
+#: qlap's: ``json_schema``, ``json_object+schema``, ``json_object``, ``none``), and what their
+#: ``GET /v1/models`` says in ``owned_by``; from their documentation and, for
+#: llama-cpp-python 0.3.36, from a real server.
+SERVERS: dict[str, dict[str, Any]] = {
+    "openai": {"owned_by": "openai", "rejects": {"json_object+schema": 400}},
+    "llama-cpp-python": {"owned_by": "me", "rejects": {"json_schema": 500}},
+    "llama-server": {"owned_by": "llamacpp", "rejects": {}},
+    "vllm": {"owned_by": "vllm", "rejects": {}},
+    "ollama": {"owned_by": "library", "rejects": {}},
+    "lm-studio": {
+        "owned_by": "organization_owner",
+        "rejects": {"json_object+schema": 400, "json_object": 400},
+    },
+    "plain-json": {"owned_by": "fake", "rejects": {"json_schema": 422, "json_object+schema": 400}},
+}
 
 
 @dataclass(frozen=True)
@@ -71,12 +95,26 @@ class FakeOpenAI:
         confidence: list[float] | dict[str, float] | None = None,
         transcript: str = "Steer clear of the cone.",
         delay: float = 0.0,
+        models: list[str] | None = None,
+        owned_by: str = "fake",
+        rejects: dict[str, int] | None = None,
+        slots: int | None = None,
+        models_status: int | None = None,
     ) -> None:
+        """``models``: the ids ``GET /v1/models`` lists (default ``["llama3"]``); ``rejects``:
+        dialect → HTTP status for the reply formats this server refuses; ``slots``: llama-server's
+        ``total_slots`` at ``GET /props`` (none: 404); ``models_status``: answer ``GET /v1/models``
+        with this HTTP error instead."""
         self.gate = gate
         self.mu = mu
         self.confidence = confidence
         self.transcript = transcript
         self.delay = delay
+        self.models = ["llama3"] if models is None else models
+        self.owned_by = owned_by
+        self.rejects = dict(rejects or {})
+        self.slots = slots
+        self.models_status = models_status
         self.requests: list[Recorded] = []
         self.max_in_flight = 0  # most requests being answered at the same moment
         self.busy_s = 0.0  # summed time spent answering: what a serial client would wait
@@ -102,6 +140,16 @@ class FakeOpenAI:
     def url(self) -> str:
         assert self._httpd is not None, "start the server first"
         return f"http://127.0.0.1:{self._httpd.server_address[1]}/v1"
+
+    @classmethod
+    def like(cls, server: str, **kw: Any) -> FakeOpenAI:
+        """A fake that plays ``server`` (a key of :data:`SERVERS`)."""
+        return cls(**SERVERS[server], **kw)
+
+    def dialects(self) -> list[str]:
+        """The reply-format dialect of every chat request received, in order."""
+        with self._lock:
+            return [dialect_of(r.body) for r in self.requests if r.path == CHAT and r.body]
 
     def __enter__(self) -> FakeOpenAI:
         self._httpd = ThreadingHTTPServer(("127.0.0.1", 0), _handler(self))
@@ -131,9 +179,50 @@ class FakeOpenAI:
 
     def _chat_reply(self, body: dict[str, Any]) -> str:
         system = next((m["content"] for m in body.get("messages", []) if m["role"] == "system"), "")
-        if '"mu"' in system:  # LM_pref asks for {"mu": [...], "confidence": [...]}
-            return json.dumps({"mu": self.mu, "confidence": self.confidence})
-        return json.dumps({"gate": self.gate})
+        if '"mu"' in system:  # LM_pref asks for {"mu": {...}, "confidence": {...}}
+            answer = {"mu": self.mu, "confidence": self.confidence}
+        else:
+            answer = {"gate": self.gate}
+        names = _schema_features(body)
+        if names:  # a grammar-constrained server can only answer in the schema's shape
+            answer = {k: _keyed(v, names) for k, v in answer.items()}
+        return json.dumps(answer)
+
+    def _models_reply(self) -> tuple[int, dict[str, Any]]:
+        if self.models_status is not None:
+            return self.models_status, {"error": {"message": f"fake ({self.models_status})"}}
+        data = [
+            {"id": m, "object": "model", "created": 0, "owned_by": self.owned_by}
+            for m in self.models
+        ]
+        return 200, {"object": "list", "data": data}
+
+
+def dialect_of(body: dict[str, Any]) -> str:
+    """How a chat request asked for JSON, in qlap's dialect names."""
+    fmt = body.get("response_format")
+    if not isinstance(fmt, dict):
+        return "none"
+    if fmt.get("type") == "json_object":
+        return "json_object+schema" if "schema" in fmt else "json_object"
+    return str(fmt.get("type"))
+
+
+def _schema_features(body: dict[str, Any]) -> list[str]:
+    """The feature names a request's JSON schema requires, in order (none without a schema)."""
+    fmt = body.get("response_format")
+    if not isinstance(fmt, dict):
+        return []
+    schema = fmt.get("schema") or (fmt.get("json_schema") or {}).get("schema") or {}
+    for key in schema.get("required", []):
+        return list(schema["properties"][key]["required"])
+    return []
+
+
+def _keyed(value: Any, names: list[str]) -> Any:
+    if isinstance(value, list) and len(value) == len(names):
+        return dict(zip(names, value, strict=True))
+    return value
 
 
 def completion(model: str, text: str) -> dict[str, Any]:
@@ -165,6 +254,17 @@ def _handler(server: FakeOpenAI) -> type[BaseHTTPRequestHandler]:
             except (BrokenPipeError, ConnectionResetError):
                 pass
 
+        def do_GET(self) -> None:
+            path = self.path.split("?")[0]
+            headers = {k.lower(): v for k, v in self.headers.items()}
+            server._record(Recorded(path, headers, None))
+            if path == MODELS:
+                code, reply = server._models_reply()
+                return self._send(code, json.dumps(reply).encode())
+            if path == PROPS and server.slots is not None:
+                return self._send(200, json.dumps({"total_slots": server.slots}).encode())
+            self._send(404, b'{"detail": "Not Found"}')
+
         def do_POST(self) -> None:
             server._enter(+1)
             started = time.perf_counter()
@@ -182,6 +282,11 @@ def _handler(server: FakeOpenAI) -> type[BaseHTTPRequestHandler]:
                 body = None
             headers = {k.lower(): v for k, v in self.headers.items()}
             server._record(Recorded(path, headers, body, raw))
+            # A refused reply format is the server's nature, not a scripted fault.
+            refused = server.rejects.get(dialect_of(body)) if path == CHAT and body else None
+            if refused is not None:
+                error = {"error": {"message": f"unsupported response_format ({refused})"}}
+                return self._send(refused, json.dumps(error).encode())
             fault = server._next_fault() or Fault()
             delay = server.delay + fault.delay
             if delay:

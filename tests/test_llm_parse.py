@@ -7,7 +7,16 @@ from pathlib import Path
 
 import pytest
 import yaml
-from fake_openai import CHAT, TRANSCRIPTIONS, FakeOpenAI, Fault, content, paper_map_delta, slow
+from fake_openai import (
+    CHAT,
+    MODELS,
+    TRANSCRIPTIONS,
+    FakeOpenAI,
+    Fault,
+    content,
+    paper_map_delta,
+    slow,
+)
 from fake_openai import status as http_status
 from typer.testing import CliRunner
 
@@ -24,8 +33,9 @@ MU = [0.0, 0.0, 0.0, 3.0]
 CONFIDENCE = [0.2, 0.2, 0.2, 0.9]
 DPHI = {"cone_distance": 2.0, "lane_alignment": -0.5}
 DUMMY_KEY = "sk-test-0123456789abcdefDUMMY"
-# LM_att and LM_pref, with ΔΦ and again without it for the no-context rule.
-PARSE_REQUESTS = 4
+# LM_att and LM_pref, with ΔΦ (the no-context reading only with --no-context).
+PARSE_REQUESTS = 2
+C_SEED = 674346514  # scenario C's, sent as the sampling seed
 
 
 @pytest.fixture
@@ -42,6 +52,10 @@ def parse(server, *extra, backend="local", text="Steer clear of the cone."):
     if backend == "local":
         args += ["--model", "llama3"]
     return runner.invoke(app, [*args, *extra])
+
+
+def chats(server):
+    return [r.body for r in server.requests if r.path == CHAT]
 
 
 def parsed(result):
@@ -67,11 +81,20 @@ def test_local_backend_answer_moves_the_weights_as_the_maths_says(server):
     assert [out["delta"]["quicklap"][n] for n in FEATURES] == pytest.approx(expected, rel=1e-9)
     assert out["delta"]["quicklap"]["cone_distance"] == pytest.approx(2.98257, abs=1e-5)
     # What went over the wire: the litellm "openai/llama3" model as the server's own name,
-    # the paper's temperatures and the JSON reply format.
-    bodies = [r.body for r in server.requests]
-    assert [b["model"] for b in bodies] == ["llama3"] * 4  # with and without ΔΦ (no-context)
-    assert [b["temperature"] for b in bodies] == [0.1, 0.3] * 2
-    assert all(b["response_format"] == {"type": "json_object"} for b in bodies)
+    # the paper's temperatures, the scenario's seed, a token limit, and a reply constrained
+    # to an object keyed by feature name (OpenAI's json_schema, which this server accepts).
+    bodies = chats(server)
+    assert [b["model"] for b in bodies] == ["llama3"] * 2
+    assert [b["temperature"] for b in bodies] == [0.1, 0.3]
+    assert [(b["seed"], b["max_tokens"]) for b in bodies] == [(C_SEED, 512)] * 2
+    gate_format, pref_format = (b["response_format"] for b in bodies)
+    assert gate_format["type"] == "json_schema" and gate_format["json_schema"]["strict"] is True
+    schema = gate_format["json_schema"]["schema"]
+    assert schema["required"] == ["gate"] and schema["additionalProperties"] is False
+    assert schema["properties"]["gate"]["required"] == FEATURES
+    assert pref_format["json_schema"]["schema"]["required"] == ["mu", "confidence"]
+    # The first request was the start-up probe of the model list.
+    assert server.requests[0].path == MODELS and server.count(MODELS) == 1
     for stage in ("attention", "preference"):
         trace = out["trace"][stage]
         assert trace["model"] == "openai/llama3"
@@ -83,10 +106,15 @@ def test_local_backend_answer_moves_the_weights_as_the_maths_says(server):
         "api_base": server.url,
         "cache": None,
         "offline": False,
+        "max_tokens": 512,
+        "reply_format": "json_schema",
+        "server": None,
     }
+    assert "no_context" not in out and "no-context" not in out["delta"]
 
 
 def test_local_backend_reads_model_and_server_from_the_environment(server, monkeypatch):
+    server.models = ["qwen2.5"]
     monkeypatch.setenv("QLAP_LOCAL_MODEL", "qwen2.5")
     monkeypatch.setenv("QLAP_LOCAL_API_BASE", server.url)
     args = ["parse", "Avoid the cone.", *"-s driving/c -b local --json --no-cache".split()]
@@ -98,11 +126,12 @@ def test_local_backend_reads_model_and_server_from_the_environment(server, monke
 def test_local_backend_settings_come_from_the_scenario_llm_block(server, tmp_path):
     raw = yaml.safe_load(Path(assemble.resolve_scenario_path("driving/c")).read_text())
     raw["llm"] = {"backend": "local", "model": "mistral", "api_base": server.url}
+    server.models = ["mistral"]
     path = tmp_path / "c-local.yaml"
     path.write_text(yaml.safe_dump(raw))
     out = parsed(runner.invoke(app, ["parse", "Avoid the cone.", "-s", str(path), "--json"]))
     assert out["backend"]["backend"] == "local"
-    assert {r.body["model"] for r in server.requests} == {"mistral"}
+    assert {b["model"] for b in chats(server)} == {"mistral"}
 
 
 def test_local_backend_without_a_model_names_every_way_to_give_one(server):
@@ -119,7 +148,8 @@ def test_openai_backend_uses_the_key_from_the_environment(server, monkeypatch):
     monkeypatch.setenv("OPENAI_API_KEY", DUMMY_KEY)
     out = parsed(parse(server, "--no-cache", backend="openai"))
     assert out["gate"]["cone_distance"] == 1.0
-    assert [r.body["model"] for r in server.requests] == ["gpt-4o"] * PARSE_REQUESTS
+    assert [b["model"] for b in chats(server)] == ["gpt-4o"] * PARSE_REQUESTS
+    assert server.count(MODELS) == 0  # no probe: OpenAI's own API has no such endpoint
     assert all(r.headers["authorization"] == f"Bearer {DUMMY_KEY}" for r in server.requests)
     assert out["trace"]["attention"]["model"] == "gpt-4o"
 
@@ -171,11 +201,20 @@ def test_malformed_json_is_retried_with_the_error_shown_to_the_model(server):
     out = parsed(parse(server, "--no-cache"))
     assert out["gate"]["cone_distance"] == 1.0
     assert server.count() == PARSE_REQUESTS + 1  # one attention reply was asked for twice
-    retry = server.requests[1].body["messages"]
+    retry = chats(server)[1]["messages"]
     assert retry[-2] == {"role": "assistant", "content": "I think the cone matters most."}
     assert "could not be used" in retry[-1]["content"] and "no JSON object" in retry[-1]["content"]
     assert len(out["trace"]["attention"]["replies"]) == 2
     assert out["trace"]["attention"]["attempts"] == 2
+
+
+def test_the_retry_names_what_was_wrong_and_every_feature_in_order(server):
+    server.push(content('{"gate": [0, 0, 0, 1, 1]}'))
+    parsed(parse(server, "--no-cache"))
+    retry = chats(server)[1]["messages"][-1]["content"]
+    assert "'gate' has 5 values but there are 4 features" in retry
+    assert f"in this order ({', '.join(FEATURES)})" in retry
+    assert '{"gate": {"speed_desirability": g1, "lane_alignment": g2, "off_road": g3, ' in retry
 
 
 def test_repairable_replies_are_repaired_without_a_retry(server):
@@ -198,6 +237,7 @@ def test_wrong_length_twice_is_a_one_line_error_in_parse(server):
     server.push(content('{"gate": [1, 0, 0]}'), content('{"gate": [1, 0]}'))
     line = one_line_error(parse(server, "--no-cache"))
     assert "'gate' has 2 values but there are 4 features" in line and "after 2 replies" in line
+    assert line.endswith('the model last said: {"gate": [1, 0]}')
     assert server.count() == 2
 
 
@@ -274,7 +314,16 @@ def test_a_cached_rerun_makes_no_request_and_gives_identical_numbers(server, tmp
     assert len(entries) == PARSE_REQUESTS and not list(cache.rglob("*.tmp"))
     entry = json.loads(entries[0].read_text())
     assert set(entry) == {"format", "request", "reply"}
-    assert set(entry["request"]) == {"model", "messages", "temperature", "response_format"}
+    assert set(entry["request"]) == {
+        "model",
+        "api_base",
+        "messages",
+        "temperature",
+        "reply_schema",
+        "seed",
+        "max_tokens",
+    }
+    assert entry["request"]["api_base"] == server.url
 
 
 def test_the_default_cache_is_the_user_cache_dir(server, tmp_path):
@@ -310,6 +359,7 @@ def test_an_unwritable_cache_directory_is_a_one_line_error(server, tmp_path):
 
 
 def test_a_different_model_is_a_different_cache_entry(server, tmp_path):
+    server.models = ["llama3", "other"]
     cache = str(tmp_path / "cache")
     parsed(parse(server, "--cache", cache))
     parsed(parse(server, "--cache", cache, "--model", "other"))

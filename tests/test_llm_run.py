@@ -104,17 +104,35 @@ def test_faults_end_in_retries_repairs_or_recorded_fallbacks(server, tmp_path, m
         content("```\n{'gate': [0, 0, 0, +1]}\n```"),
         content('{"mu": [0, 0, 0, 3], "confidence": [0.2, 0.2, 0.2, 0.9]}'),
     ]
-    server_down = [http_status(500), http_status(500)]
+    gate_then_server_down = [
+        content(
+            '{"gate": {"speed_desirability": 0, "lane_alignment": 1, "off_road": 0, '
+            '"cone_distance": 1}}'
+        ),
+        http_status(500),
+        http_status(500),
+    ]
     # Interventions 1-3 in order; the 4th gets the scripted answer.
-    server.push(*bad_twice, *retried_and_repaired, *server_down)
+    server.push(*bad_twice, *retried_and_repaired, *gate_then_server_down)
     data = result_of(run(server, tmp_path / "out", None))
     assert [f["update"] for f in data["fallbacks"]] == [1, 3]
     assert "'gate' for lane_alignment is 2, outside [0.0, 1.0]" in data["fallbacks"][0]["reason"]
     # The fallback keeps what the model actually said, for the post-mortem.
-    assert data["fallbacks"][0]["trace"]["replies"] == ["no idea", '{"gate": [1, 2, 3, 4]}']
+    failed_att = data["fallbacks"][0]["trace"]["attention"]
+    assert failed_att["replies"] == ["no idea", '{"gate": [1, 2, 3, 4]}']
     assert "HTTP 500" in data["fallbacks"][1]["reason"]
     assert "after 2 attempts" in data["fallbacks"][1]["reason"]
-    assert server.count() == 2 + 3 + 2 + 2
+    # LM_att had answered before LM_pref's server failed: its gate is kept beside the failure.
+    kept = data["fallbacks"][1]["trace"]
+    assert kept["attention"]["gate"] == {
+        "speed_desirability": 0.0,
+        "lane_alignment": 1.0,
+        "off_road": 0.0,
+        "cone_distance": 1.0,
+    }
+    assert kept["attention"]["attempts"] == 1 and len(kept["attention"]["replies"]) == 1
+    assert kept["preference"]["replies"] == []  # the server never answered it
+    assert server.count() == 2 + 3 + 3 + 2
     deltas, dphis = steps(data)
     alpha = assemble.scenario("driving/c").learning.alpha
     params = assemble.scenario("driving/c").learning.as_dict()

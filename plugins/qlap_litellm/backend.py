@@ -2,10 +2,12 @@
 server such as Ollama, llama.cpp or vLLM).
 
 Prompt rendering, reply repair, validation and the retry-on-bad-reply live in
-:class:`~qlap_cli.chat.ChatBackend`; this module adds the transport: JSON reply format, a
-request timeout, retries with backoff on 429/5xx/timeouts, a content-addressed reply cache,
-key lookup and scrubbing. A backend object is immutable after construction, so one object may
-serve many episodes in parallel threads; per-call bookkeeping lives in a context variable.
+:class:`~qlap_cli.chat.ChatBackend`; this module adds the transport: a reply constrained to the
+stage's JSON schema in the server's own dialect, a seed and a token limit, a request timeout,
+retries with backoff on 429/5xx/timeouts, a content-addressed reply cache, key lookup and
+scrubbing, and (``local``) a start-up probe of the server. A backend object is immutable after
+construction, so one object may serve many episodes in parallel threads; per-call bookkeeping
+lives in a context variable, what was learnt about an endpoint in module-level tables.
 """
 
 from __future__ import annotations
@@ -21,19 +23,32 @@ import time
 import warnings
 from collections.abc import Callable, Mapping
 from contextvars import ContextVar
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
 from qlap_cli import keys
 from qlap_cli.backends import StageResult
 from qlap_cli.cache import ReplyCache, default_cache_dir, request_key
-from qlap_cli.chat import ChatBackend
+from qlap_cli.chat import ChatBackend, ReplyFormat
 from qlap_cli.errors import BackendError, MissingExtraError, QlapError
 from qlap_cli.interpretation import InterpretationRequest
 
-JSON_FORMAT = {"type": "json_object"}
 OLLAMA_API_BASE = "http://127.0.0.1:11434/v1"
 MAX_RETRY_AFTER_S = 30.0  # never sleep longer than this on a server's Retry-After
+
+#: The ways of asking for a reply that matches a JSON schema, most specific first. An endpoint
+#: uses the first its server accepts: a 400 or 422 to one (or a 500 naming the reply format)
+#: moves on to the next, and the one that answered is remembered for the endpoint.
+#: ``json_schema`` is OpenAI's (also vLLM, llama-server, Ollama ≥ 0.5, LM Studio);
+#: ``json_object+schema`` llama-cpp-python's (also llama-server); ``json_object`` is plain
+#: JSON mode; ``none`` sends no reply format at all (LM Studio rejects ``json_object``),
+#: leaving JSON to the prompt and the reply repair.
+REPLY_DIALECTS = ("json_schema", "json_object+schema", "json_object", "none")
+_FORMAT_WORDS = re.compile(r"response_format|json_schema|schema", re.IGNORECASE)
+#: The dialect each endpoint (api_base, or the provider) was seen to accept.
+_dialect_of: dict[str, str] = {}
+_dialect_lock = threading.Lock()
 
 _import_lock = threading.Lock()
 _litellm_module: Any = None
@@ -107,6 +122,11 @@ class LiteLLMBackend(ChatBackend):
     network: ClassVar[bool] = True
     default_timeout: ClassVar[float] = 60.0
     default_retries: ClassVar[int] = 3
+    #: How many of the retries may follow a timeout (``None``: all of them).
+    timeout_retries: ClassVar[int | None] = None
+    #: A keyed reply for a few features is ~100 tokens; the limit stops a model that rambles
+    #: (or pads JSON with whitespace) long before the timeout.
+    default_max_tokens: ClassVar[int] = 512
 
     def __init__(
         self,
@@ -120,6 +140,7 @@ class LiteLLMBackend(ChatBackend):
         timeout: float | None = None,
         max_retries: int | None = None,
         backoff: float = 1.0,
+        max_tokens: int | None = None,
     ) -> None:
         if offline and not use_cache:
             raise QlapError("--offline replays the cache, so it cannot be combined with --no-cache")
@@ -133,6 +154,7 @@ class LiteLLMBackend(ChatBackend):
             else _env_number("QLAP_LLM_RETRIES", self.default_retries, integer=True)
         )
         self.backoff = backoff
+        self.max_tokens = max_tokens or self.default_max_tokens
         self.offline = offline
         self.cache: ReplyCache | None = None
         if use_cache:
@@ -169,34 +191,87 @@ class LiteLLMBackend(ChatBackend):
         }
         return StageResult(values=result.values, trace=trace)
 
-    def complete(self, messages: list[dict[str, str]], *, temperature: float) -> str:
-        request = {
+    def complete(
+        self,
+        messages: list[dict[str, str]],
+        *,
+        temperature: float,
+        reply: ReplyFormat | None = None,
+        seed: int | None = None,
+    ) -> str:
+        params: dict[str, Any] = {
             "model": self.model,
             "messages": messages,
             "temperature": temperature,
-            "response_format": JSON_FORMAT,
+            "max_tokens": self.max_tokens,
         }
+        if seed is not None:
+            params["seed"] = seed
+        # The cache key is what the answer depends on, whichever dialect carried the schema.
+        request = {
+            **params,
+            "seed": seed,
+            "reply_schema": dict(reply.schema) if reply is not None else None,
+            "api_base": redact_url(self.api_base),
+        }
+        return self._cached("chat request", request, lambda: self._send(params, reply))
 
-        def call() -> str:
-            response = _litellm(self.name).completion(
-                **request,
-                api_key=self._api_key,
-                api_base=self.api_base,
-                timeout=self.timeout,
-                max_retries=0,  # retries are ours (below), so the client must not add its own
-                drop_params=True,  # e.g. providers without a JSON reply format
-            )
+    def _send(self, params: dict[str, Any], reply: ReplyFormat | None) -> str:
+        """One completion, in the first reply dialect the endpoint accepts."""
+        dialects = self._dialects(reply)
+        for i, dialect in enumerate(dialects):
+            try:
+                response = _litellm(self.name).completion(
+                    **params,
+                    **_reply_params(dialect, reply),
+                    api_key=self._api_key,
+                    api_base=self.api_base,
+                    timeout=self.timeout,
+                    max_retries=0,  # retries are ours (below), so the client must not add its own
+                    drop_params=True,  # e.g. providers without a JSON reply format
+                )
+            except Exception as err:
+                if i + 1 < len(dialects) and _rejects_format(err):
+                    continue  # this server does not take that way of asking for JSON
+                raise
+            if reply is not None:
+                with _dialect_lock:
+                    _dialect_of[self._endpoint] = dialect
             return response.choices[0].message.content or ""
+        raise AssertionError("unreachable")
 
-        return self._cached("chat request", request, call)
+    def _dialects(self, reply: ReplyFormat | None) -> tuple[str, ...]:
+        """The reply dialects to try, from the one this endpoint last accepted."""
+        if reply is None:
+            return REPLY_DIALECTS[REPLY_DIALECTS.index("json_object") :]
+        with _dialect_lock:
+            first = _dialect_of.get(self._endpoint, self.preferred_dialect)
+        return REPLY_DIALECTS[REPLY_DIALECTS.index(first) :]
+
+    @property
+    def _endpoint(self) -> str:
+        return self.api_base or self._provider_label()
+
+    @property
+    def preferred_dialect(self) -> str:
+        """The reply dialect tried first on an endpoint not yet seen to accept one."""
+        return REPLY_DIALECTS[0]
+
+    def default_concurrency(self) -> int:
+        """Episodes ``qlap compare`` runs at once unless ``--max-concurrency`` says otherwise."""
+        return 8
 
     def describe(self) -> Mapping[str, Any]:
+        with _dialect_lock:
+            dialect = _dialect_of.get(self._endpoint)
         return {
             "backend": self.name,
             "model": self.model,
             "api_base": redact_url(self.api_base),
             "cache": str(self.cache.directory) if self.cache else None,
             "offline": self.offline,
+            "max_tokens": self.max_tokens,
+            "reply_format": dialect,
         }
 
     # -- cache, retries, errors ------------------------------------------------------------
@@ -222,13 +297,18 @@ class LiteLLMBackend(ChatBackend):
             calls.append(facts)
 
     def _with_retries(self, call: Callable[[], str]) -> tuple[str, int]:
+        timeouts = 0
         for attempt in itertools.count(1):
             try:
                 return call(), attempt
             except QlapError:
                 raise
             except Exception as err:  # the client's errors, never a crash of the episode
-                if _retryable(err) and attempt <= self.max_retries:
+                # A timed-out request may still be computing on the server: retrying it again
+                # and again only queues the same work behind itself.
+                timeouts += _failure(err) == "timeout"
+                patient = self.timeout_retries is None or timeouts <= self.timeout_retries
+                if _retryable(err) and attempt <= self.max_retries and patient:
                     time.sleep(self._delay(attempt, err))
                     continue
                 raise BackendError(self._explain(err, attempt)) from None
@@ -267,7 +347,7 @@ class LiteLLMBackend(ChatBackend):
         if failure == "timeout":
             return (
                 f"{head} no answer from {where} within {self.timeout:g} s {tries}; "
-                f"check the server or raise QLAP_LLM_TIMEOUT"
+                f"check the server or raise --timeout (QLAP_LLM_TIMEOUT)"
             )
         if failure == "connection":
             return f"{head} cannot reach {where} {tries} ({detail}); is the server running? " + (
@@ -289,6 +369,25 @@ class LiteLLMBackend(ChatBackend):
 
     def _key_fix(self) -> str:
         return "check the key"
+
+
+def _reply_params(dialect: str, reply: ReplyFormat | None) -> dict[str, Any]:
+    """The request fields that ask for ``reply`` in ``dialect`` (see :data:`REPLY_DIALECTS`)."""
+    if dialect == "json_schema" and reply is not None:
+        schema = {"name": reply.name, "schema": dict(reply.schema), "strict": True}
+        return {"response_format": {"type": "json_schema", "json_schema": schema}}
+    if dialect == "json_object+schema" and reply is not None:
+        return {"response_format": {"type": "json_object", "schema": dict(reply.schema)}}
+    if dialect == "none":
+        return {}
+    return {"response_format": {"type": "json_object"}}
+
+
+def _rejects_format(err: Exception) -> bool:
+    """Whether ``err`` is a server refusing the reply format: a request error (400, 422), or
+    a 500 whose message names it (llama-cpp-python's; other 500s are worth a retry instead)."""
+    code = getattr(err, "status_code", None)
+    return code in (400, 422) or (code == 500 and bool(_FORMAT_WORDS.search(str(err))))
 
 
 def _chain(err: BaseException) -> list[BaseException]:
@@ -407,16 +506,47 @@ class OpenAIBackend(LiteLLMBackend):
         return f"check {env}, or run `qlap keys set {self.provider}`"
 
 
+#: What a server's ``GET /models`` says in ``owned_by``, and which server that is.
+_SERVERS = {
+    "me": "llama-cpp-python",
+    "llamacpp": "llama-server",
+    "vllm": "vllm",
+    "library": "ollama",
+    "ollama": "ollama",
+}
+
+
+@dataclass(frozen=True)
+class ServerInfo:
+    """What the start-up probe learnt: the server (``None`` if not recognised), the models it
+    lists and, where it reports one, how many requests it computes at once."""
+
+    server: str | None
+    models: tuple[str, ...]
+    slots: int | None = None
+
+
+#: Probe results by (api_base, model): a sweep's worker processes inherit the parent's.
+_probed: dict[tuple[str, str], ServerInfo] = {}
+
+
 class LocalBackend(LiteLLMBackend):
     """A model on an OpenAI-compatible server; no key needed.
 
     ``model`` comes from ``--model``, the scenario's ``llm.model`` or ``QLAP_LOCAL_MODEL``;
     ``api_base`` from ``--api-base``, ``llm.api_base``, ``QLAP_LOCAL_API_BASE`` or Ollama's
     default. ``QLAP_LOCAL_API_KEY`` is sent if the server wants one.
+
+    Construction probes ``GET {api_base}/models`` (except ``--offline``): an unreachable
+    server, a missing ``/v1``, a rejected key or a model the server does not list is one
+    line before any episode starts, and the server's slot count (llama-server's ``/props``)
+    becomes ``qlap compare``'s default concurrency.
     """
 
     name: ClassVar[str] = "local"
     default_timeout: ClassVar[float] = 120.0  # local models on a CPU are slow
+    # A local server keeps computing a request its client gave up on; one more try, not three.
+    timeout_retries: ClassVar[int | None] = 1
 
     def __init__(
         self,
@@ -426,8 +556,8 @@ class LocalBackend(LiteLLMBackend):
         offline: bool = False,
         **transport: Any,
     ) -> None:
-        """``transport``: ``cache_dir``, ``use_cache``, ``timeout``, ``max_retries``, ``backoff``
-        (see :class:`LiteLLMBackend`)."""
+        """``transport``: ``cache_dir``, ``use_cache``, ``timeout``, ``max_retries``, ``backoff``,
+        ``max_tokens`` (see :class:`LiteLLMBackend`)."""
         model = model or os.environ.get("QLAP_LOCAL_MODEL")
         if not model:
             raise QlapError(
@@ -447,12 +577,145 @@ class LocalBackend(LiteLLMBackend):
             offline=offline,
             **transport,
         )
+        self.info = ServerInfo(None, ()) if offline else self._probe()
+
+    @property
+    def preferred_dialect(self) -> str:
+        # llama-cpp-python answers OpenAI's json_schema with HTTP 500; ask its way first.
+        if self.info.server == "llama-cpp-python":
+            return "json_object+schema"
+        return super().preferred_dialect
+
+    def default_concurrency(self) -> int:
+        """The server's slot count where it reports one, else 1: a single-slot server queues
+        concurrent requests, and their waits then run into the timeout."""
+        return self.info.slots or 1
+
+    def describe(self) -> Mapping[str, Any]:
+        return {**super().describe(), "server": self.info.server}
 
     def _key_fix(self) -> str:
         return "set QLAP_LOCAL_API_KEY to the key the server expects"
 
     def _model_label(self) -> str:
         return self.model.removeprefix("openai/")  # the name the server knows
+
+    # -- the start-up probe ------------------------------------------------------------
+    def _probe(self) -> ServerInfo:
+        assert self.api_base is not None
+        key = (self.api_base, self._model_label())
+        if key not in _probed:
+            _probed[key] = self._ask_server()
+        return _probed[key]
+
+    def _ask_server(self) -> ServerInfo:
+        """``GET /models``, read strictly: every way it can fail is a :class:`QlapError`."""
+        where = redact_url(self.api_base)
+        head = f"{self.name} backend:"
+        status, listing = self._get("/models")
+        if status in (401, 403):
+            raise QlapError(
+                f"{head} {where} rejected the API key (HTTP {status}); {self._key_fix()}"
+            )
+        if status == 404:
+            if not where.endswith("/v1") and self._get("/v1/models")[0] == 200:
+                raise QlapError(
+                    f"--api-base {where}: the OpenAI-compatible API is under /v1; "
+                    f"pass --api-base {where}/v1"
+                )
+            raise QlapError(
+                f"{head} {where} has no OpenAI-compatible API (GET /models: HTTP 404); "
+                f"check --api-base (it usually ends in /v1)"
+            )
+        if status == 503:
+            raise QlapError(f"{head} {where} is not ready (HTTP 503, loading a model?); retry soon")
+        models = _model_list(listing) if status == 200 else None
+        if models is None:
+            got = f"HTTP {status}" if status != 200 else "no model list"
+            raise QlapError(
+                f"{head} {where} does not answer like an OpenAI-compatible server "
+                f"(GET /models: {got}); check --api-base"
+            )
+        wanted = self._model_label()
+        match = next((m for m in models if _names_model(m.get("id"), wanted)), None)
+        ids = [str(m.get("id")) for m in models]
+        if match is None:
+            if not ids:
+                raise QlapError(
+                    f"{head} {where} serves no model yet; load or pull one "
+                    f"(Ollama: ollama pull NAME) and pass its name as --model"
+                )
+            shown = ", ".join(ids[:8]) + (", …" if len(ids) > 8 else "")
+            raise QlapError(
+                f"{head} {where} does not serve model '{wanted}' (it serves {shown}); "
+                f"pass --model {ids[0]}"
+            )
+        server = _SERVERS.get(str(match.get("owned_by")))
+        return ServerInfo(server, tuple(ids), self._slots() if server == "llama-server" else None)
+
+    def _get(self, path: str, root: bool = False) -> tuple[int, Any]:
+        """``GET`` ``path`` under the api base (or its root): HTTP status and JSON body."""
+        import httpx
+
+        base = re.sub(r"/v1$", "", self.api_base or "") if root else self.api_base
+        where = redact_url(self.api_base)
+        try:
+            response = httpx.get(
+                f"{base}{path}",
+                headers={"Authorization": f"Bearer {self._api_key}"},
+                timeout=self.timeout,
+            )
+        except httpx.TimeoutException:
+            raise QlapError(
+                f"{self.name} backend: {where} did not answer GET {path} within "
+                f"{self.timeout:g} s; is the server stuck? raise --timeout or check --api-base"
+            ) from None
+        except httpx.HTTPError as err:
+            detail = self.scrub(" ".join(str(_root(err)).split()))[:120] or type(err).__name__
+            raise QlapError(
+                f"{self.name} backend: cannot reach {where} ({detail}); is the server "
+                f"running? check --api-base"
+            ) from None
+        try:
+            body = response.json()
+        except ValueError:
+            body = None
+        return response.status_code, body
+
+    def _slots(self) -> int | None:
+        """llama-server's ``total_slots`` (its ``--parallel``), if ``/props`` says."""
+        try:
+            status, props = self._get("/props", root=True)
+        except QlapError:
+            return None
+        slots = props.get("total_slots") if status == 200 and isinstance(props, dict) else None
+        valid = isinstance(slots, int) and not isinstance(slots, bool) and slots > 0
+        return slots if valid else None
+
+
+def forget_endpoints() -> None:
+    """Forget every probe result and accepted reply dialect (a new server may now listen where
+    an old one did; tests start each on a fresh port, which the system may hand out again)."""
+    _probed.clear()
+    with _dialect_lock:
+        _dialect_of.clear()
+
+
+def _model_list(listing: Any) -> list[dict[str, Any]] | None:
+    """The entries of an OpenAI ``{"object": "list", "data": [...]}`` body, else ``None``."""
+    data = listing.get("data") if isinstance(listing, dict) else None
+    if not isinstance(data, list) or not all(isinstance(m, dict) for m in data):
+        return None
+    return data
+
+
+def _names_model(listed: Any, wanted: str) -> bool:
+    """Whether the id a server lists is the model asked for: the same name, Ollama's default
+    tag (``llama3.2`` is ``llama3.2:latest``), or llama-server's file path (``-m``)."""
+    if not isinstance(listed, str):
+        return False
+    file = listed.replace("\\", "/").rsplit("/", 1)[-1]
+    return wanted in (listed, listed.removesuffix(":latest"), file, file.removesuffix(".gguf"))
 
 
 def _provider(model: str) -> str:

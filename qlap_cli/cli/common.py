@@ -84,15 +84,44 @@ NoCacheOpt = Annotated[bool, typer.Option("--no-cache", help="Neither read nor w
 OfflineOpt = Annotated[
     bool, typer.Option("--offline", help="Answer only from the cache; a miss is an error.")
 ]
+TimeoutOpt = Annotated[
+    float | None,
+    typer.Option(
+        "--timeout",
+        min=0.001,
+        help="Seconds to wait for one model reply (default: QLAP_LLM_TIMEOUT, else 60; local 120).",
+    ),
+]
+RetriesOpt = Annotated[
+    int | None,
+    typer.Option(
+        "--retries",
+        min=0,
+        help="Retries of a failed model request: 429, 5xx, lost connection, timeout "
+        "(default: QLAP_LLM_RETRIES, else 3; local retries a timeout once).",
+    ),
+]
 
 
 def backend_settings(
-    model: str | None, api_base: str | None, cache: str | None, no_cache: bool, offline: bool
+    model: str | None,
+    api_base: str | None,
+    cache: str | None,
+    no_cache: bool,
+    offline: bool,
+    timeout: float | None = None,
+    retries: int | None = None,
 ) -> dict[str, Any]:
     """Backend settings from the shared flags; unset ones fall back to scenario or defaults."""
     if no_cache and offline:
         raise QlapError("--offline replays the cache, so it cannot be combined with --no-cache")
-    settings: dict[str, Any] = {"model": model, "api_base": api_base, "cache_dir": cache}
+    settings: dict[str, Any] = {
+        "model": model,
+        "api_base": api_base,
+        "cache_dir": cache,
+        "timeout": timeout,
+        "max_retries": retries,
+    }
     if no_cache:
         settings["use_cache"] = False
     if offline:

@@ -14,6 +14,8 @@ from qlap_cli.cli.common import (
     ModelOpt,
     NoCacheOpt,
     OfflineOpt,
+    RetriesOpt,
+    TimeoutOpt,
     backend_settings,
     echo_json,
     make_console,
@@ -51,17 +53,20 @@ def compare_command(
     cache: CacheOpt = None,
     no_cache: NoCacheOpt = False,
     offline: OfflineOpt = False,
+    timeout: TimeoutOpt = None,
+    retries: RetriesOpt = None,
     workers: Annotated[
         int | None, typer.Option("--workers", min=1, help="Worker processes (default: cores).")
     ] = None,
     max_concurrency: Annotated[
-        int,
+        int | None,
         typer.Option(
             "--max-concurrency",
             min=1,
-            help="Episodes in flight at once (one process each) with a network backend.",
+            help="Episodes in flight at once (one process each) with a network backend "
+            "(default: openai 8; local the server's slot count, 1 if it reports none).",
         ),
-    ] = 8,
+    ] = None,
     out: Annotated[
         str, typer.Option("--out", help="Directory for results.csv, summary.json and figures.")
     ] = "qlap-results",
@@ -84,16 +89,24 @@ def compare_command(
         raise QlapError("two scenarios share a name; give each scenario file a distinct name")
     upds = assemble.method_list(methods)
     words = plan.read_utterances(utterances)
-    settings = backend_settings(model, api_base, cache, no_cache, offline)
+    settings = backend_settings(model, api_base, cache, no_cache, offline, timeout, retries)
     network = False
     if any(u.uses_language for u in upds):
+        # Built here, before any episode, so a bad setting or an unreachable server is one line.
         probe = assemble.backend(scns[0], backend, **settings)
         network = bool(getattr(probe, "network", False))
+        if network and max_concurrency is None:
+            default = getattr(probe, "default_concurrency", None)
+            max_concurrency = default() if callable(default) else 8
     out_dir = outputs.output_dir(out)
     jobs = plan.plan(scns, upds, words, seed_values, backend=backend, model=model)
     sweep_settings = plan.SweepSettings(backend=backend, backend_settings=settings, regret=regret)
     console = make_console(stderr=as_json)
     if network:
+        console.print(
+            f"[dim]{max_concurrency} episode{'' if max_concurrency == 1 else 's'} in flight "
+            f"at once (--max-concurrency)[/dim]"
+        )
         # Episodes waiting on a model: one process each, so their simulation CPU spreads over
         # the cores too; forked children inherit the client library the probe imported.
         executor = ProcessPoolExecutor(max_workers=max_concurrency, mp_context=_fork_context())

@@ -15,13 +15,15 @@ from qlap_cli.cli.common import (
     ModelOpt,
     NoCacheOpt,
     OfflineOpt,
+    RetriesOpt,
+    TimeoutOpt,
     backend_settings,
     echo_json,
     make_console,
     parse_assignments,
     user_errors,
 )
-from qlap_cli.errors import QlapError
+from qlap_cli.errors import BackendError, InterpretationError, QlapError
 
 
 @user_errors
@@ -61,10 +63,24 @@ def parse_command(
     cache: CacheOpt = None,
     no_cache: NoCacheOpt = False,
     offline: OfflineOpt = False,
-    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    timeout: TimeoutOpt = None,
+    retries: RetriesOpt = None,
+    no_context: Annotated[
+        bool,
+        typer.Option(
+            "--no-context",
+            help="Also read the words without ΔΦ and show the no-context rule (2 more calls).",
+        ),
+    ] = False,
+    as_json: Annotated[
+        bool,
+        typer.Option(
+            "--json", help="Print one JSON object (on failure: the error and the model's replies)."
+        ),
+    ] = False,
 ) -> None:
     """Interpret one utterance in a correction's context and show each rule's Δθ."""
-    from qlap_cli.explain import PARSE_METHODS, explain
+    from qlap_cli.explain import NO_CONTEXT, PARSE_METHODS, explain
     from qlap_cli.interpreter import Interpreter
 
     scn = assemble.scenario(scenario)
@@ -75,19 +91,52 @@ def parse_command(
     theta = np.array([current.get(n, w) for n, w in zip(names, scn.initial_weights, strict=True)])
     audio_path = _audio_path(text, audio)
     lm = assemble.backend(
-        scn, backend, **backend_settings(model, api_base, cache, no_cache, offline)
+        scn,
+        backend,
+        **backend_settings(model, api_base, cache, no_cache, offline, timeout, retries),
     )
     if audio_path is not None:
         text = _transcribe(lm, audio_path)
         typer.echo(f"transcript: {text}", err=as_json)  # stdout stays pure JSON with --json
-    interpreter = Interpreter(lm, scn.features, scn.environment)
+    interpreter = Interpreter(lm, scn.features, scn.environment, seed=scn.seed)
     registry = plugins.updaters()
-    updaters = {n: registry.get(n).load() for n in PARSE_METHODS if n in registry}
-    report = explain(scn, interpreter, updaters, text, dphi_vec, theta)
+    methods = PARSE_METHODS + ((NO_CONTEXT,) if no_context else ())
+    updaters = {n: registry.get(n).load() for n in methods if n in registry}
+    try:
+        report = explain(scn, interpreter, updaters, text, dphi_vec, theta)
+    except (InterpretationError, BackendError) as err:
+        raise _failure(err, lm, as_json) from None
     if as_json:
         echo_json(report)
     else:
         _print_parse(report)
+
+
+def _failure(err: InterpretationError | BackendError, lm: Any, as_json: bool) -> QlapError:
+    """The one-line error of a failed reading, naming what the model last said; with
+    ``--json``, the error and every reply are printed first, so nothing the model said is lost."""
+    from qlap_cli.serialize import jsonable
+
+    scrub = getattr(lm, "scrub", None) or (lambda s: s)
+    trace = _scrubbed(jsonable(err.trace), scrub)
+    message = scrub(str(err))
+    if as_json:
+        echo_json({"error": message, "trace": trace})
+    stages = [s for s in trace.values() if isinstance(s, dict)]
+    replies = [r for stage in stages for r in stage.get("replies", [])]
+    if replies:
+        said = " ".join(str(replies[-1]).split())
+        message += f"; the model last said: {said[:200]}{'…' if len(said) > 200 else ''}"
+    return QlapError(message)
+
+
+def _scrubbed(value: Any, scrub) -> Any:
+    """``value`` with ``scrub`` applied to every string in it."""
+    if isinstance(value, dict):
+        return {k: _scrubbed(v, scrub) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_scrubbed(v, scrub) for v in value]
+    return scrub(value) if isinstance(value, str) else value
 
 
 def _audio_path(text: str | None, audio: str | None):
@@ -151,3 +200,8 @@ def _print_parse(report: dict[str, Any]) -> None:
     reason = report["trace"].get("attention", {}).get("reason")
     if reason:
         console.print(f"attention: {reason}")
+    failed = report.get("no_context", {}).get("error")
+    if failed:
+        console.print(
+            f"[yellow]no-context reading failed, so no-context has no Δθ: {failed}[/yellow]"
+        )

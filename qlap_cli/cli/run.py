@@ -14,6 +14,8 @@ from qlap_cli.cli.common import (
     ModelOpt,
     NoCacheOpt,
     OfflineOpt,
+    RetriesOpt,
+    TimeoutOpt,
     backend_settings,
     echo_json,
     make_console,
@@ -35,6 +37,8 @@ def run_command(
     cache: CacheOpt = None,
     no_cache: NoCacheOpt = False,
     offline: OfflineOpt = False,
+    timeout: TimeoutOpt = None,
+    retries: RetriesOpt = None,
     utterance: Annotated[
         str | None,
         typer.Option("--utterance", "-u", help="What the human says (default: scenario's)."),
@@ -61,7 +65,9 @@ def run_command(
     upd = assemble.updater_option(method, "--method")
     lm = (
         assemble.backend(
-            scn, backend, **backend_settings(model, api_base, cache, no_cache, offline)
+            scn,
+            backend,
+            **backend_settings(model, api_base, cache, no_cache, offline, timeout, retries),
         )
         if upd.uses_language
         else None

@@ -2,9 +2,11 @@
 # Placeholders: $environment, $utterance, $features (one feature_line per feature),
 # $reply_format (the JSON object asked for, keyed by feature name; built from `reply`).
 temperature: 0.1
-# The reply's keys, each an object with one number per feature name, and the symbol standing
-# for that number in $reply_format (the paper asked for lists; small models keep names aligned).
-reply: {gate: g}
+# The reply's keys, each an object with one number per feature name (the paper asked for lists;
+# small models miscount those but keep names aligned): `symbol` stands for the number in
+# $reply_format, `values` lists the only numbers allowed (sent in the JSON schema too).
+reply:
+  gate: {symbol: g, values: [0.0, 1.0]}
 system: |-
   You are an expert in robot control analyzing human interventions. In this task, a human has
   intervened to correct the behavior of a robot and has provided an explanation of the

@@ -2,7 +2,9 @@
 # (paper Appendix, "Preference Language Model"; Algorithm 1 passes LM_att's mask r̂).
 # Placeholders: $environment, $utterance, $features, $weights, $attended, $reply_format.
 temperature: 0.3
-reply: {mu: u, confidence: c}
+reply:
+  mu: {symbol: u}
+  confidence: {symbol: c}
 system: |-
   You are an expert in robot control analyzing human interventions. In this task, a human has
   intervened to correct the behavior of a robot and has provided an explanation of the

@@ -78,25 +78,32 @@ def reply_format(name: str, names: tuple[str, ...]) -> str:
     reply = load_template(name)["reply"]
     parts = []
     for key in reply_keys(name):
-        entries = ", ".join(f'"{n}": {reply[key]}{i}' for i, n in enumerate(names, 1))
+        symbol = reply[key]["symbol"]
+        entries = ", ".join(f'"{n}": {symbol}{i}' for i, n in enumerate(names, 1))
         parts.append(f'"{key}": {{{entries}}}')
     return "{" + ", ".join(parts) + "}"
 
 
 def reply_schema(name: str, names: tuple[str, ...]) -> dict[str, Any]:
     """A JSON schema of that reply: exactly these keys, each exactly these feature names with a
-    number (ranges are checked on the reply, as not every server's schema support has them)."""
-    per_feature = {
-        "type": "object",
-        "properties": {n: {"type": "number"} for n in names},
-        "required": list(names),
-        "additionalProperties": False,
-    }
-    keys = reply_keys(name)
+    number, one of the key's ``values`` where the template lists them (ranges are checked on
+    the reply, as servers' schema support does not enforce them)."""
+    reply = load_template(name)["reply"]
+    properties = {}
+    for key in reply_keys(name):
+        number: dict[str, Any] = {"type": "number"}
+        if reply[key].get("values"):
+            number["enum"] = [float(v) for v in reply[key]["values"]]
+        properties[key] = {
+            "type": "object",
+            "properties": dict.fromkeys(names, number),
+            "required": list(names),
+            "additionalProperties": False,
+        }
     return {
         "type": "object",
-        "properties": dict.fromkeys(keys, per_feature),
-        "required": list(keys),
+        "properties": properties,
+        "required": list(properties),
         "additionalProperties": False,
     }
 

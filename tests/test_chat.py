@@ -100,3 +100,28 @@ def test_out_of_range_confidence_is_rejected():
     bad_pref = json.dumps({"mu": [0, 0, 0, 4.5], "confidence": [0.2, 0.2, 0.2, 1.5]})
     with pytest.raises(InterpretationError, match="confidence' for cone_distance is 1.5"):
         interpret(ScriptedChat([GOOD_GATE, bad_pref, bad_pref]))
+
+
+def test_each_stage_asks_for_an_object_keyed_by_feature_name_with_the_seed():
+    chat = ScriptedChat([GOOD_GATE, GOOD_PREF])
+    Interpreter(chat, C.features, C.environment, seed=11).interpret(
+        "Steer clear of the cone.", DPHI, C.initial_weights
+    )
+    att, pref = chat.history
+    assert att["seed"] == pref["seed"] == 11
+    assert att["reply"].name == "lm_att" and att["reply"].schema["required"] == ["gate"]
+    assert pref["reply"].schema["required"] == ["mu", "confidence"]
+    names = ", ".join(f'"{n}": g{i}' for i, n in enumerate(C.feature_names, 1))
+    assert f'{{"gate": {{{names}}}}}' in att["messages"][0]["content"]
+
+
+def test_a_failed_preference_keeps_the_attention_stage_and_its_gate():
+    bad = json.dumps({"mu": [1]})
+    with pytest.raises(InterpretationError, match=r"^lm_pref: ") as failure:
+        interpret(ScriptedChat([GOOD_GATE, bad, bad]))
+    trace = failure.value.trace
+    assert trace["attention"]["gate"] == dict(
+        zip(C.feature_names, [0.0, 0.0, 0.0, 1.0], strict=True)
+    )
+    assert trace["attention"]["replies"] == [GOOD_GATE]
+    assert trace["preference"]["replies"] == [bad, bad]

@@ -92,6 +92,9 @@ def test_local_backend_answer_moves_the_weights_as_the_maths_says(server):
     schema = gate_format["json_schema"]["schema"]
     assert schema["required"] == ["gate"] and schema["additionalProperties"] is False
     assert schema["properties"]["gate"]["required"] == FEATURES
+    # The prompt asks for gates of 0.0 or 1.0; a grammar-bound server can produce nothing else.
+    gate_number = schema["properties"]["gate"]["properties"]["cone_distance"]
+    assert gate_number == {"type": "number", "enum": [0.0, 1.0]}
     assert pref_format["json_schema"]["schema"]["required"] == ["mu", "confidence"]
     # The first request was the start-up probe of the model list.
     assert server.requests[0].path == MODELS and server.count(MODELS) == 1

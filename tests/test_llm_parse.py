@@ -33,7 +33,7 @@ MU = [0.0, 0.0, 0.0, 3.0]
 CONFIDENCE = [0.2, 0.2, 0.2, 0.9]
 DPHI = {"cone_distance": 2.0, "lane_alignment": -0.5}
 DUMMY_KEY = "sk-test-0123456789abcdefDUMMY"
-# LM_att and LM_pref, with ΔΦ (the no-context reading only with --no-context).
+# LM_att and LM_pref, with ΔΦ (no-context's second reading, without ΔΦ, only when named).
 PARSE_REQUESTS = 2
 C_SEED = 674346514  # scenario C's, sent as the sampling seed
 
@@ -114,6 +114,17 @@ def test_local_backend_answer_moves_the_weights_as_the_maths_says(server):
         "server": None,
     }
     assert "no_context" not in out and "no-context" not in out["delta"]
+
+
+def test_naming_no_context_adds_its_reading_without_the_correction(server):
+    out = parsed(parse(server, "--no-cache", "--methods", "quicklap,no-context"))
+    assert list(out["delta"]) == ["quicklap", "no-context"]
+    bodies = chats(server)
+    assert [b["temperature"] for b in bodies] == [0.1, 0.3] * 2
+    # The second reading is shown no feature change (the paper's No-Context baseline).
+    shown = [json.dumps(b["messages"]) for b in bodies]
+    assert "cone_distance" in shown[0] and shown[0] != shown[2]
+    assert out["no_context"]["gate"] == dict(zip(FEATURES, GATE, strict=True))
 
 
 def test_local_backend_reads_model_and_server_from_the_environment(server, monkeypatch):

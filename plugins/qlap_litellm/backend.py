@@ -617,19 +617,21 @@ class LocalBackend(LiteLLMBackend):
             raise QlapError(
                 f"{head} {where} rejected the API key (HTTP {status}); {self._key_fix()}"
             )
-        if status == 404:
-            if not where.endswith("/v1") and self._get("/v1/models")[0] == 200:
+        models = _model_list(listing) if status == 200 else None
+        if models is None and not where.endswith("/v1"):
+            v1_status, v1_listing = self._get("/v1/models")
+            if v1_status == 200 and _model_list(v1_listing) is not None:
                 raise QlapError(
                     f"--api-base {where}: the OpenAI-compatible API is under /v1; "
                     f"pass --api-base {where}/v1"
                 )
+        if status == 404:
             raise QlapError(
                 f"{head} {where} has no OpenAI-compatible API (GET /models: HTTP 404); "
                 f"check --api-base (it usually ends in /v1)"
             )
         if status == 503:
             raise QlapError(f"{head} {where} is not ready (HTTP 503, loading a model?); retry soon")
-        models = _model_list(listing) if status == 200 else None
         if models is None:
             got = f"HTTP {status}" if status != 200 else "no model list"
             raise QlapError(

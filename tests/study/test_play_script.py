@@ -94,7 +94,10 @@ def test_a_silent_correction_falls_back_to_the_physical_step(tmp_path):
     result = play(str(scenario), "--input", f"script:{script}", "--headless", "--out", str(out))
     assert result.exit_code == 0, result.output
     data = json.loads((out / "session.json").read_text())
-    assert data["fallbacks"] == [{"update": 1, "reason": "no words came with this correction"}]
+    assert data["fallbacks"] == [
+        {"update": 1, "reason": "no words came with this correction", "step": "1·ΔΦ"}
+    ]
+    assert data["status"] == "degraded"
     assert data["interpretations"] == [None] and data["utterances"] == []
     replayed = runner.invoke(app, ["replay", str(out), "--methods", "quicklap", "--json"])
     row = json.loads(replayed.stdout)["methods"][0]

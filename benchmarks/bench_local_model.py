@@ -116,13 +116,15 @@ def episode(backend: list[str]) -> str:
         started = time.perf_counter()
         out = qlap("run", SCENARIO, "-m", "quicklap", *backend, "--cache", cache, "--json")
         wall = time.perf_counter() - started
-    if out.returncode != 0:
+    try:  # a degraded result (some fallback) exits 1 but is still printed
+        data = json.loads(out.stdout)
+    except ValueError:
         return f"run failed: {out.stderr.strip()}"
-    data = json.loads(out.stdout)
     reasons = "; ".join(f"{f['update']}: {f['reason'][:100]}" for f in data["fallbacks"])
     return (
-        f"qlap run {SCENARIO} --method quicklap: NMSE {data['nmse']:.4f}, "
-        f"{len(data['fallbacks'])} fallbacks{f' ({reasons})' if reasons else ''}, {wall:.0f} s"
+        f"qlap run {SCENARIO} --method quicklap: status {data.get('status', 'ok')}, "
+        f"NMSE {data['nmse']:.4f}, {len(data['fallbacks'])} fallbacks"
+        f"{f' ({reasons})' if reasons else ''}, {wall:.0f} s"
     )
 
 

@@ -253,7 +253,7 @@ def run(
             domain, scn.demonstrator, scn.episode.windows, scn.episode.steps, words
         )
     interpret = (
-        interpreter_reader(Interpreter(backend, scn.features, scn.environment))
+        interpreter_reader(Interpreter(backend, scn.features, scn.environment, seed=seed))
         if updater.uses_language
         else None
     )

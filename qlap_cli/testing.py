@@ -7,7 +7,7 @@ from collections.abc import Iterable, Iterator
 from contextlib import contextmanager
 from typing import Any, ClassVar
 
-from qlap_cli.chat import ChatBackend
+from qlap_cli.chat import ChatBackend, ReplyFormat
 
 
 class ScriptedChat(ChatBackend):
@@ -19,8 +19,17 @@ class ScriptedChat(ChatBackend):
         self.replies = deque(replies)
         self.history: list[dict] = []
 
-    def complete(self, messages: list[dict[str, str]], *, temperature: float) -> str:
-        self.history.append({"messages": messages, "temperature": temperature})
+    def complete(
+        self,
+        messages: list[dict[str, str]],
+        *,
+        temperature: float,
+        reply: ReplyFormat | None = None,
+        seed: int | None = None,
+    ) -> str:
+        self.history.append(
+            {"messages": messages, "temperature": temperature, "reply": reply, "seed": seed}
+        )
         if not self.replies:
             raise AssertionError("ScriptedChat ran out of replies")
         return self.replies.popleft()

@@ -56,7 +56,9 @@ def replay(
     reasons = {f["update"]: f["reason"] for f in data.get("fallbacks", [])}
     fresh = None
     if backend is not None:
-        fresh = interpreter_reader(Interpreter(backend, scn.features, scn.environment))
+        fresh = interpreter_reader(
+            Interpreter(backend, scn.features, scn.environment, seed=data.get("seed"))
+        )
     truth = scn.ground_truth
     rows = []
     for upd in updaters:

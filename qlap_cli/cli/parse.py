@@ -16,6 +16,8 @@ from qlap_cli.cli.common import (
     ModelOpt,
     NoCacheOpt,
     OfflineOpt,
+    RetriesOpt,
+    TimeoutOpt,
     backend_settings,
     echo_json,
     make_console,
@@ -23,7 +25,7 @@ from qlap_cli.cli.common import (
     text_argument,
     user_errors,
 )
-from qlap_cli.errors import QlapError
+from qlap_cli.errors import BackendError, InterpretationError, QlapError
 from qlap_cli.terminal import inert
 
 
@@ -77,7 +79,21 @@ def parse_command(
     cache: CacheOpt = None,
     no_cache: NoCacheOpt = False,
     offline: OfflineOpt = False,
-    as_json: Annotated[bool, typer.Option("--json", help="Print one JSON object.")] = False,
+    timeout: TimeoutOpt = None,
+    retries: RetriesOpt = None,
+    no_context: Annotated[
+        bool,
+        typer.Option(
+            "--no-context",
+            help="Also read the words without ΔΦ and show the no-context rule (2 more calls).",
+        ),
+    ] = False,
+    as_json: Annotated[
+        bool,
+        typer.Option(
+            "--json", help="Print one JSON object (on failure: the error and the model's replies)."
+        ),
+    ] = False,
 ) -> None:
     """Interpret one utterance in a correction's context and show each rule's Δθ.
 
@@ -104,14 +120,21 @@ def parse_command(
         rules = assemble.method_list(methods)
     audio_path = _audio_path(text, audio)
     lm = assemble.backend(
-        scn, backend, **backend_settings(model, api_base, cache, no_cache, offline)
+        scn,
+        backend,
+        **backend_settings(model, api_base, cache, no_cache, offline, timeout, retries),
     )
     if audio_path is not None:
         text = _transcribe(lm, audio_path)
         # stdout stays pure JSON with --json
         typer.echo(f"transcript: {inert(text, ERROR_CHARS)}", err=as_json)
-    interpreter = Interpreter(lm, scn.features, scn.environment)
-    report = explain(scn, interpreter, {r.name: r for r in rules}, text, dphi_vec, theta)
+    interpreter = Interpreter(lm, scn.features, scn.environment, seed=scn.seed)
+    if no_context and "no-context" not in {r.name for r in rules}:
+        rules = [*rules, assemble.updater_option("no-context", "--no-context")]
+    try:
+        report = explain(scn, interpreter, {r.name: r for r in rules}, text, dphi_vec, theta)
+    except (InterpretationError, BackendError) as err:
+        raise _failure(err, lm, as_json) from None
     report["context"] = {
         "scenario": spec,
         "scenario_given": scenario is not None,
@@ -121,6 +144,33 @@ def parse_command(
         echo_json(report)
     else:
         _print_parse(report)
+
+
+def _failure(err: InterpretationError | BackendError, lm: Any, as_json: bool) -> QlapError:
+    """The one-line error of a failed reading, naming what the model last said; with
+    ``--json``, the error and every reply are printed first, so nothing the model said is lost."""
+    from qlap_cli.serialize import jsonable
+
+    scrub = getattr(lm, "scrub", None) or (lambda s: s)
+    trace = _scrubbed(jsonable(err.trace), scrub)
+    message = scrub(str(err))
+    if as_json:
+        echo_json({"error": message, "trace": trace})
+    stages = [s for s in trace.values() if isinstance(s, dict)]
+    replies = [r for stage in stages for r in stage.get("replies", [])]
+    if replies:
+        said = " ".join(str(replies[-1]).split())
+        message += f"; the model last said: {said[:200]}{'…' if len(said) > 200 else ''}"
+    return QlapError(message)
+
+
+def _scrubbed(value: Any, scrub) -> Any:
+    """``value`` with ``scrub`` applied to every string in it."""
+    if isinstance(value, dict):
+        return {k: _scrubbed(v, scrub) for k, v in value.items()}
+    if isinstance(value, list):
+        return [_scrubbed(v, scrub) for v in value]
+    return scrub(value) if isinstance(value, str) else value
 
 
 def _loadable_rules() -> list[Any]:
@@ -216,6 +266,12 @@ def _print_parse(report: dict[str, Any]) -> None:
         shown = {"ΔΦ": reading["dphi_shown"], "weights": reading["weights_shown"]}
         hidden = [what for what, seen in shown.items() if not seen]
         title = f"what {', '.join(reading['methods'])} read without {' or '.join(hidden)}"
+        if "error" in reading:
+            console.print(
+                f"{title} failed, so {', '.join(reading['methods'])} has no Δθ: {reading['error']}",
+                style="yellow",
+            )
+            continue
         withheld = Table(title=title)
         withheld.add_column("feature", no_wrap=True)
         for column in ("gate r", "conf m", "μ"):

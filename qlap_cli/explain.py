@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 
 from qlap_cli.boundary import rule_delta
+from qlap_cli.errors import BackendError, InterpretationError
 from qlap_cli.interpretation import Interpretation
 from qlap_cli.interpreter import Interpreter
 from qlap_cli.scenario import Scenario
@@ -35,13 +36,19 @@ def explain(
 
     Silence (blank words) asks no model: as in ``qlap run``, it reads as gate 1, confidence 0,
     μ 0 (:func:`~qlap_cli.interpretation.silence`), and every rule handles it.
+    A failure of the main reading (ΔΦ and weights shown) raises; a failure of a withheld
+    reading is reported in its ``withheld`` entry (``error``, ``trace``), and only the rules
+    that need it go without Δθ.
     """
     from qlap_updaters import rules
 
     readings: dict[tuple[bool, bool], Interpretation] = {}
+    failures: dict[tuple[bool, bool], dict[str, Any]] = {}
 
-    def reading(context: bool, show_weights: bool) -> Interpretation:
+    def reading(context: bool, show_weights: bool) -> Interpretation | None:
         key = (context, show_weights)
+        if key in failures:
+            return None
         if key not in readings:
             readings[key] = interpreter.interpret(
                 utterance,
@@ -51,6 +58,13 @@ def explain(
             )
         return readings[key]
 
+    def secondary(context: bool, show_weights: bool) -> Interpretation | None:
+        try:
+            return reading(context, show_weights)
+        except (InterpretationError, BackendError) as err:
+            failures[(context, show_weights)] = {"error": str(err), "trace": jsonable(err.trace)}
+            return None
+
     with_context = reading(True, True)
     names = scn.feature_names
     delta: dict[str, dict[str, float]] = {}
@@ -58,8 +72,10 @@ def explain(
     for name, upd in updaters.items():
         interp = None
         if upd.uses_language:
-            interp = reading(upd.context, upd.show_weights)
             shown_to.setdefault((upd.context, upd.show_weights), []).append(name)
+            interp = secondary(upd.context, upd.show_weights)
+            if interp is None:
+                continue
         inputs = UpdateInputs(
             theta=weights,
             dphi=dphi,
@@ -101,7 +117,11 @@ def explain(
             "methods": methods,
             "dphi_shown": context,
             "weights_shown": show_weights,
-            **readings[(context, show_weights)].as_dict(names),
+            **(
+                failures[(context, show_weights)]
+                if (context, show_weights) in failures
+                else readings[(context, show_weights)].as_dict(names)
+            ),
         }
         for (context, show_weights), methods in shown_to.items()
         if not (context and show_weights)

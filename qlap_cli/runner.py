@@ -254,7 +254,7 @@ def run(
     else:
         described = human.as_dict() if human is not None else {"name": type(person).__name__}
     interpret = (
-        interpreter_reader(Interpreter(backend, scn.features, scn.environment))
+        interpreter_reader(Interpreter(backend, scn.features, scn.environment, seed=seed))
         if updater.uses_language
         else None
     )

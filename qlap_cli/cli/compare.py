@@ -16,6 +16,8 @@ from qlap_cli.cli.common import (
     OfflineOpt,
     RegretOpt,
     ReplaySeedsOpt,
+    RetriesOpt,
+    TimeoutOpt,
     TuneByOpt,
     backend_settings,
     echo_json,
@@ -76,6 +78,8 @@ def compare_command(
     cache: CacheOpt = None,
     no_cache: NoCacheOpt = False,
     offline: OfflineOpt = False,
+    timeout: TimeoutOpt = None,
+    retries: RetriesOpt = None,
     workers: Annotated[
         int | None,
         typer.Option(
@@ -83,13 +87,14 @@ def compare_command(
         ),
     ] = None,
     max_concurrency: Annotated[
-        int,
+        int | None,
         typer.Option(
             "--max-concurrency",
             min=1,
-            help="Episodes in flight at once (one process each) with a network backend.",
+            help="Episodes in flight at once (one process each) with a network backend "
+            "(default: openai 8; local the server's slot count, 1 if it reports none).",
         ),
-    ] = 8,
+    ] = None,
     out: Annotated[
         str, typer.Option("--out", help="Directory for results.csv, summary.json and figures.")
     ] = "qlap-results",
@@ -167,11 +172,15 @@ def compare_command(
         axes.insert(0, people)  # first, so --set human.sigma=... sets the chosen model's
     _check_axes(scns, upds, axes)
     words = plan.read_utterances(utterances)
-    settings = backend_settings(model, api_base, cache, no_cache, offline)
+    settings = backend_settings(model, api_base, cache, no_cache, offline, timeout, retries)
     network = False
     if any(u.uses_language for u in upds):
+        # Built here, before any episode, so a bad setting or an unreachable server is one line.
         probe = assemble.backend(scns[0], backend, **settings)
         network = bool(getattr(probe, "network", False))
+        if network and max_concurrency is None:
+            default = getattr(probe, "default_concurrency", None)
+            max_concurrency = default() if callable(default) else 8
     out_dir = outputs.output_dir(out)
     sweep_settings = plan.SweepSettings(
         backend=backend, backend_settings=settings, regret=regret, replay_seeds=replay_seeds
@@ -180,6 +189,11 @@ def compare_command(
     # Episodes waiting on a model: one process each, so their simulation CPU spreads over the
     # cores too; forked children inherit the client library the probe imported.
     slots = max_concurrency if network else workers or execute.default_workers()
+    if network:
+        console.print(
+            f"[dim]{slots} episode{'' if slots == 1 else 's'} in flight at once "
+            f"(--max-concurrency)[/dim]"
+        )
 
     def waiting(holder: str) -> None:
         typer.echo(

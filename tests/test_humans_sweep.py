@@ -159,3 +159,26 @@ def test_by_human_is_the_mean_over_scenarios_with_the_sem_across_them():
     assert (entry["scenarios"], entry["episodes"], entry["failed"]) == (3, 18, 1)
     (alone,) = summary.by_human(cells[:1])
     assert (alone["nmse"], alone["sem"]) == (0.2, 0.01)
+
+
+def test_the_plan_runs_people_with_their_own_words_once_per_seed():
+    from qlap_cli import assemble
+    from qlap_cli.sweep import plan
+
+    scn = assemble.scenario("driving/c")
+    methods = [assemble.updater("phri"), assemble.updater("quicklap")]
+    # The generic --set human=... path gives the same column as --human.
+    for axis in (plan.human_axis("noisy,silent"), plan.Axis("human", ("noisy", "silent"))):
+        jobs = plan.plan([scn], methods, ["a", "b"], 2, axes=[axis])
+        got = {(j.human, j.method, j.utterance, j.reported_under) for j in jobs}
+        assert got == {
+            ("noisy", "phri", None, ("a", "b")),
+            ("noisy", "quicklap", "a", ("a",)),
+            ("noisy", "quicklap", "b", ("b",)),
+            ("silent", "phri", None, (OWN_WORDS,)),
+            ("silent", "quicklap", None, (OWN_WORDS,)),
+        }
+        assert len(jobs) == 2 * 5 and {j.overrides for j in jobs} == {""}
+    assert plan.describe((("human", {"name": "noisy"}), ("human.sigma", 0.4))) == (
+        "human=noisy; human.sigma=0.4"
+    )

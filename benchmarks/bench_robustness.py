@@ -29,6 +29,8 @@ import numpy as np
 from readme_tables import ROOT, markdown_table, replace_table
 from sweeps import Sweep, run_compare
 
+from qlap_cli.sweep.summary import mean_sem as exact_mean_sem
+
 HUMANS = (
     "expert",
     "noisy",
@@ -57,7 +59,8 @@ def per_episode(sweep: Sweep, metric: str) -> dict[tuple[str, str, str, str], fl
         if r["status"] == "ok" and r.get(metric) not in (None, ""):
             key = (r["human"], r["method"], r["scenario"], r["seed"])
             values[key].append(float(r[metric]))
-    return {k: float(np.mean(v)) for k, v in values.items()}
+    # Exact for the identical values of one episode reported under several utterances.
+    return {k: exact_mean_sem(v)[0] for k, v in values.items()}
 
 
 def cell(values: dict, human: str, method: str, metric: str) -> str:

@@ -372,6 +372,12 @@ def test_run_human_flag(tmp_path):
     assert all("cone" in c["words"] for c in data["corrections"])
     shown = cli.invoke(app, ["run", "driving/c", "--human", "silent"])
     assert "human: silent" in shown.output and "1 (silent)" in shown.output
+    several = cli.invoke(app, ["run", "driving/c", "--human", "expert,noisy"])
+    assert several.exit_code == 1
+    assert several.stderr == (
+        "error: --human expert,noisy: run corrects with one person; compare --human takes a "
+        "list\n"
+    )
     bad = cli.invoke(app, ["run", "driving/c", "--human", "silent", "--utterance", "hi"])
     assert bad.exit_code == 1
     assert bad.stderr.startswith("error: --utterance: the silent human chooses its own words")

@@ -101,6 +101,10 @@ def run_command(
         typer.echo(f"no scenario given: running {scenario} (name one to choose another)", err=True)
     scn = assemble.scenario(scenario)
     upd = assemble.updater_option(method, "--method")
+    if human is not None and "," in human:
+        raise QlapError(
+            f"--human {human}: run corrects with one person; compare --human takes a list"
+        )
     person = humans.option(human, scn) if human is not None else scn.human
     if utterance is not None and humans.model(person.name).own_words:
         speakers = ", ".join(n for n in plugins.humans().names() if not humans.model(n).own_words)

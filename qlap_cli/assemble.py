@@ -6,7 +6,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from qlap_cli import plugins
+from qlap_cli import humans, plugins
 from qlap_cli.backends import LanguageBackend
 from qlap_cli.boundary import CheckedDomain, crash
 from qlap_cli.errors import PluginError, QlapError
@@ -52,8 +52,8 @@ def default_scenarios() -> list[str]:
 
 def scenario(spec: str | Path, overrides: Overrides = ()) -> Scenario:
     """Load a scenario (``overrides`` applied to its YAML first, see ``--set``) and check its
-    domain is installed and has every listed feature, and its ``learning:`` block against the
-    installed rules."""
+    domain is installed and has every listed feature, its ``learning:`` block against the
+    installed rules and its ``human:`` block against the registered human models."""
     registry = plugins.domains()
 
     def features_of(name: str) -> tuple[str, ...] | None:
@@ -62,12 +62,13 @@ def scenario(spec: str | Path, overrides: Overrides = ()) -> Scenario:
         except PluginError as err:
             raise ValueError(str(err)) from None
 
-    return load_scenario(
+    scn = load_scenario(
         resolve_scenario_path(spec),
         domain_features=features_of,
         rules=rule_catalog(),
         overrides=overrides,
     )
+    return humans.scenario_human(scn)
 
 
 def rule_catalog() -> RuleCatalog:

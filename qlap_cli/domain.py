@@ -22,6 +22,8 @@ class Domain(Protocol):
     ``role`` is ``"robot"`` for the learner's planner and ``"expert"`` for the simulated
     human's; a domain may keep separate planner state (caches, warm starts) per role.
     ``render(result, path)`` is optional: it draws a :class:`qlap_cli.runner.RunResult`.
+    ``control_scale`` is optional too: an array, one number per control, saying how large a
+    full control is (the ``noisy`` human sizes its noise by it).
     """
 
     def reset(self, seed: int) -> Any:

@@ -7,9 +7,9 @@ from typing import Any
 import numpy as np
 
 from qlap_cli.boundary import rule_delta
+from qlap_cli.errors import BackendError, InterpretationError
 from qlap_cli.interpretation import Interpretation
 from qlap_cli.interpreter import Interpreter
-from qlap_cli.runner import NO_WORDS
 from qlap_cli.scenario import Scenario
 from qlap_cli.serialize import jsonable
 from qlap_cli.updaters import FULL, UpdateInputs, Updater
@@ -34,29 +34,36 @@ def explain(
     weights get their own reading), then apply each rule in ``updaters``. The result is plain
     JSON-ready data; ``withheld`` has one entry per reading that withheld something.
 
-    Silence (blank words) asks no model: as in ``qlap run``, every rule that uses language
-    falls back to the physical-only step at its own rate (``fallback`` says which and why).
+    Silence (blank words) asks no model: as in ``qlap run``, it reads as gate 1, confidence 0,
+    μ 0 (:func:`~qlap_cli.interpretation.silence`), and every rule handles it.
+    A failure of the main reading (ΔΦ and weights shown) raises; a failure of a withheld
+    reading is reported in its ``withheld`` entry (``error``, ``trace``), and only the rules
+    that need it go without Δθ.
     """
     from qlap_updaters import rules
 
-    silent = not utterance.strip()
-    nothing = np.zeros(len(scn.feature_names))
     readings: dict[tuple[bool, bool], Interpretation] = {}
+    failures: dict[tuple[bool, bool], dict[str, Any]] = {}
 
-    def reading(context: bool, show_weights: bool) -> Interpretation:
+    def reading(context: bool, show_weights: bool) -> Interpretation | None:
         key = (context, show_weights)
+        if key in failures:
+            return None
         if key not in readings:
-            readings[key] = (
-                Interpretation(nothing, nothing, nothing, trace={"silent": True})
-                if silent
-                else interpreter.interpret(
-                    utterance,
-                    dphi if context else None,
-                    weights if show_weights else None,
-                    stages=FULL,
-                )
+            readings[key] = interpreter.interpret(
+                utterance,
+                dphi if context else None,
+                weights if show_weights else None,
+                stages=FULL,
             )
         return readings[key]
+
+    def secondary(context: bool, show_weights: bool) -> Interpretation | None:
+        try:
+            return reading(context, show_weights)
+        except (InterpretationError, BackendError) as err:
+            failures[(context, show_weights)] = {"error": str(err), "trace": jsonable(err.trace)}
+            return None
 
     with_context = reading(True, True)
     names = scn.feature_names
@@ -65,8 +72,10 @@ def explain(
     for name, upd in updaters.items():
         interp = None
         if upd.uses_language:
-            interp = reading(upd.context, upd.show_weights)
             shown_to.setdefault((upd.context, upd.show_weights), []).append(name)
+            interp = secondary(upd.context, upd.show_weights)
+            if interp is None:
+                continue
         inputs = UpdateInputs(
             theta=weights,
             dphi=dphi,
@@ -74,11 +83,7 @@ def explain(
             params=scn.learning,
             ground_truth=scn.ground_truth,
         )
-        step = (
-            scn.learning.rate(upd.name) * dphi
-            if silent and upd.uses_language
-            else rule_delta(upd, inputs, names, 0)
-        )
+        step = rule_delta(upd, inputs, names, 0)
         delta[name] = dict(zip(names, map(float, step), strict=True))
     p = scn.learning
     w_phi, w_mu = rules.fusion_weights(
@@ -106,18 +111,17 @@ def explain(
         "backend": dict(interpreter.backend.describe()),
         "trace": jsonable(with_context.trace),
     }
-    out["silent"] = silent
-    if silent:
-        out["fallback"] = {
-            "methods": [n for n, u in updaters.items() if u.uses_language],
-            "reason": NO_WORDS,
-        }
+    out["silent"] = not utterance.strip()
     out["withheld"] = [
         {
             "methods": methods,
             "dphi_shown": context,
             "weights_shown": show_weights,
-            **readings[(context, show_weights)].as_dict(names),
+            **(
+                failures[(context, show_weights)]
+                if (context, show_weights) in failures
+                else readings[(context, show_weights)].as_dict(names)
+            ),
         }
         for (context, show_weights), methods in shown_to.items()
         if not (context and show_weights)

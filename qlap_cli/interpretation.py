@@ -30,7 +30,8 @@ class InterpretationRequest:
     ``dphi`` is ``None`` when the method withholds the physical context, ``weights`` when it
     withholds the current weights (the paper's No-Context baseline withholds both).
     ``gate`` is filled in for the preference stage with the attention stage's answer (paper
-    Algorithm 1 passes r̂ to LM_pref).
+    Algorithm 1 passes r̂ to LM_pref). ``seed`` (the episode's) makes a sampling model's answer
+    repeatable where the backend supports it.
     """
 
     utterance: str
@@ -39,6 +40,7 @@ class InterpretationRequest:
     weights: np.ndarray | None
     environment: str = ""
     gate: np.ndarray | None = None
+    seed: int | None = None
 
     @property
     def feature_names(self) -> tuple[str, ...]:
@@ -64,6 +66,20 @@ class Interpretation:
             "confidence": dict(zip(names, map(float, self.confidence), strict=True)),
             "mu": dict(zip(names, map(float, self.mu), strict=True)),
         }
+
+
+def silence(n: int) -> Interpretation:
+    """What a correction without words says: every feature may matter (gate 1), nothing is
+    asked for (μ 0) and nothing is said with any confidence (m 0).
+
+    The physical correction is then in charge: QuickLAP's step becomes w_φΔΦ with
+    w_φ = σ²/(σ²/(α(1 + ε_prior)) + 1) ≈ α (σ² = k²/ε_var^p, 1.44·10⁶ at the defaults), the
+    authors' reference rule likewise, masked pHRI becomes lr(1 + ε_prior)ΔΦ, and the rules
+    without a physical term (language-only, no-context) leave the weights where they are.
+    """
+    ones = np.ones(n)
+    zeros = np.zeros(n)
+    return Interpretation(gate=ones, confidence=zeros, mu=zeros.copy(), trace={"silence": True})
 
 
 def validate_vector(
@@ -95,8 +111,12 @@ def validate_vector(
                 f"'{key}' has {len(value)} values but there are {len(names)} features"
             )
         items = list(value)
+    elif value is None:
+        raise InterpretationError(f"the reply has no '{key}'")
     else:
-        raise InterpretationError(f"'{key}' must be a list of {len(names)} numbers")
+        raise InterpretationError(
+            f"'{key}' must be an object with a number for each of the {len(names)} features"
+        )
     out = np.empty(len(names))
     for i, (name, item) in enumerate(zip(names, items, strict=True)):
         if isinstance(item, bool) or not isinstance(item, int | float):

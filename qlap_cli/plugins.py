@@ -20,6 +20,7 @@ import pluggy
 
 from qlap_cli import __version__, hookspecs
 from qlap_cli.errors import QlapError
+from qlap_cli.humans import HumanModel
 from qlap_cli.registry import Check, Entry, Registry
 from qlap_cli.updaters import Updater
 
@@ -27,6 +28,7 @@ from qlap_cli.updaters import Updater
 # see the module twice and refuse it).
 DEFAULT_PLUGINS = (
     "qlap_updaters",
+    "qlap_humans",
     "qlap_mock",
     "qlap_driving",
     "qlap_litellm",
@@ -47,6 +49,17 @@ def _check_updater(entry: Entry, obj: Any) -> str | None:
         return (
             f"'{entry.name}', but its Updater is named '{obj.name}'; give register() and "
             "Updater() the same name"
+        )
+    return None
+
+
+def _check_human(entry: Entry, obj: Any) -> str | None:
+    if not isinstance(obj, HumanModel):
+        return f"'{entry.name}' as {type(obj).__name__}, not a qlap_cli.humans.HumanModel"
+    if obj.name != entry.name:
+        return (
+            f"'{entry.name}', but its HumanModel is named '{obj.name}'; give register() and "
+            "HumanModel() the same name"
         )
     return None
 
@@ -83,6 +96,7 @@ KINDS = (
     Kind("register_domains", "domain", "domains", ("features", "extra"), _check_factory),
     Kind("register_llm_backends", "language backend", "backends", ("extra",), _check_factory),
     Kind("register_updaters", "updater", "updaters", (), _check_updater),
+    Kind("register_humans", "human model", "humans", (), _check_human),
     Kind("register_scenarios", "scenario", "scenarios", (), _check_scenario, lazy=False),
 )
 
@@ -387,6 +401,10 @@ def backends() -> Registry:
 
 def updaters() -> Registry:
     return registry("register_updaters")
+
+
+def humans() -> Registry:
+    return registry("register_humans")
 
 
 def scenarios() -> Registry:

@@ -17,26 +17,18 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
-from qlap_cli import boundary, metrics
+from qlap_cli import boundary, humans, metrics
 from qlap_cli.backends import LanguageBackend
-from qlap_cli.episode import (
-    Bystander,
-    Correction,
-    Episode,
-    Moment,
-    Person,
-    SimulatedExpert,
-    run_episode,
-)
+from qlap_cli.episode import Bystander, Correction, Episode, Moment, Person, run_episode
 from qlap_cli.errors import BackendError, ContractError, InterpretationError
-from qlap_cli.interpretation import Interpretation
+from qlap_cli.interpretation import Interpretation, silence
 from qlap_cli.interpreter import Interpreter
-from qlap_cli.scenario import Scenario
+from qlap_cli.scenario import HumanSpec, Scenario
 from qlap_cli.serialize import jsonable
 from qlap_cli.updaters import UpdateInputs, Updater
 
@@ -58,6 +50,7 @@ class RunResult:
     wall_s: float
     regret: float | None = None
     replay: dict[str, Any] | None = None
+    human: dict[str, Any] = field(default_factory=lambda: {"name": "expert"})
 
     @property
     def final_weights(self) -> np.ndarray:
@@ -98,6 +91,7 @@ class RunResult:
             "method": self.method,
             "backend": self.backend,
             "utterance": self.utterance,
+            "human": dict(self.human),
             "seed": self.seed,
             "features": list(names),
             "weights_initial": scn.weights_dict(scn.initial_weights),
@@ -150,9 +144,6 @@ class Update:
     fallback: dict[str, Any] | None
 
 
-#: Why a rule that uses language took the physical-only step for a silent correction.
-NO_WORDS = "no words came with this correction"
-
 #: Reads a correction's words for a rule: ``interpret(correction, theta, updater)``.
 Interpret = Callable[[Correction, np.ndarray, Updater], Interpretation]
 
@@ -177,10 +168,11 @@ def apply_rule(
 ) -> Update:
     """``theta`` after ``updater`` learns from ``correction``.
 
-    A rule that uses language but gets no words, a backend that fails and a reply that fails
-    validation fall back to the physical-only step at the rule's own rate,
-    ``learning.rate(method)·ΔΦ``, with the reason recorded; a rule's broken Δθ or weights are
-    a :class:`~qlap_cli.errors.ContractError` (see :mod:`qlap_cli.boundary`).
+    A correction without words is read as :func:`~qlap_cli.interpretation.silence` (no
+    language model is asked; the rule handles it, and it is no fallback). A backend that
+    fails and a reply that fails validation fall back to the physical-only step at the rule's
+    own rate, ``learning.rate(method)·ΔΦ``, with the reason recorded; a rule's broken Δθ or
+    weights are a :class:`~qlap_cli.errors.ContractError` (see :mod:`qlap_cli.boundary`).
     """
     dphi = correction.dphi
     interp = None
@@ -190,7 +182,7 @@ def apply_rule(
         if interpret is None:
             raise ValueError(f"updater '{updater.name}' needs a language backend")
         if not (correction.words or "").strip():
-            reason = NO_WORDS
+            interp = silence(len(scn.feature_names))
         else:
             try:
                 interp = interpret(correction, theta, updater)
@@ -232,6 +224,7 @@ def run(
     utterance: str | None = None,
     seed: int | None = None,
     person: Person | None = None,
+    human: HumanSpec | None = None,
     progress: Callable[[int], None] | None = None,
     observe: Callable[[Moment], None] | None = None,
     on_update: Callable[[Update], None] | None = None,
@@ -239,8 +232,10 @@ def run(
     """Run one episode of ``scn`` on ``domain`` learning with ``updater``.
 
     ``backend`` may be ``None`` only for rules that use no language. ``person`` corrects the
-    robot and speaks for themselves; by default the scenario's simulated expert, in its
-    windows, saying ``utterance``. ``observe`` sees every step, ``on_update`` every update.
+    robot and speaks for themselves; by default the simulated human ``human`` (else the
+    scenario's ``human:``, else the paper's expert) is built for this seed, saying
+    ``utterance`` unless it chooses its own words. ``observe`` sees every step, ``on_update``
+    every update.
     """
     if updater.uses_language and backend is None:
         raise ValueError(f"updater '{updater.name}' needs a language backend")
@@ -249,11 +244,17 @@ def run(
     words = scn.utterance if utterance is None else utterance
     words = words if updater.uses_language and person is None else None
     if person is None:
-        person = SimulatedExpert(
-            domain, scn.demonstrator, scn.episode.windows, scn.episode.steps, words
+        spec = humans.resolve(
+            human or scn.human, scn, lambda key, msg: scn.error(f"human.{key}", msg)
         )
+        if humans.model(spec.name).own_words:
+            words = None
+        person = humans.build(spec, scn, domain, seed=seed, utterance=words)
+        described = spec.as_dict()
+    else:
+        described = human.as_dict() if human is not None else {"name": type(person).__name__}
     interpret = (
-        interpreter_reader(Interpreter(backend, scn.features, scn.environment))
+        interpreter_reader(Interpreter(backend, scn.features, scn.environment, seed=seed))
         if updater.uses_language
         else None
     )
@@ -291,6 +292,7 @@ def run(
         interpretations=interpretations,
         fallbacks=fallbacks,
         wall_s=time.perf_counter() - started,
+        human=described,
     )
 
 

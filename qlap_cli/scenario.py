@@ -37,6 +37,7 @@ TOP_LEVEL_KEYS = {
     "episode": "steps and intervention windows",
     "llm": "language backend settings",
     "simulation": "domain-specific simulation settings",
+    "human": "the simulated person who corrects the robot: a model name, or name and parameters",
     "example_correction": "a representative correction (dphi) that qlap parse uses by default",
     "notes": "free text",
 }
@@ -133,6 +134,18 @@ class LLMSpec:
 
 
 @dataclass(frozen=True)
+class HumanSpec:
+    """Which simulated person corrects the robot (a model registered through
+    ``register_humans``) and its parameters, as the ``human:`` block or ``--human`` gives them."""
+
+    name: str = "expert"
+    params: Mapping[str, Any] = field(default_factory=dict)
+
+    def as_dict(self) -> dict[str, Any]:
+        return {"name": self.name, **self.params}
+
+
+@dataclass(frozen=True)
 class Scenario:
     path: Path | None
     name: str
@@ -152,6 +165,7 @@ class Scenario:
     simulation: Mapping[str, Any]
     #: ΔΦ of a representative correction (``qlap parse`` uses it when given no ``--dphi``).
     example_correction: np.ndarray | None = None
+    human: HumanSpec = field(default_factory=HumanSpec)
 
     @property
     def feature_names(self) -> tuple[str, ...]:
@@ -311,6 +325,7 @@ def parse_scenario(
         llm=v.llm(top.get("llm", {})),
         simulation=simulation,
         example_correction=example,
+        human=v.human(top.get("human", "expert")),
     )
 
 
@@ -406,11 +421,7 @@ class _Validator(FieldReader):
     def rule_param(self, value: Any, param: Any, owner: str) -> Any:
         where = f"learning.{param.name}"
         try:
-            if param.type is bool:
-                return self.boolean(value, where)
-            if param.type is int:
-                return self.integer(value, where, minimum=param.low, maximum=param.high)
-            return self.number(value, where, minimum=param.low, maximum=param.high)
+            return self.declared(value, where, param)
         except ScenarioError as err:
             raise self.error(where, f"{err.message} (a parameter of rule '{owner}')") from None
 
@@ -438,6 +449,27 @@ class _Validator(FieldReader):
                 raise self.error(where, "must start after the previous window's update step")
             windows.append((start, end))
         return EpisodeSpec(steps=steps, windows=tuple(windows))
+
+    def human(self, value: Any) -> HumanSpec:
+        """``expert`` or ``{name: noisy, sigma: 0.5}``; the model's own parameters are checked
+        against the registered model when the scenario is assembled (qlap_cli.humans)."""
+        if isinstance(value, str):
+            return HumanSpec(name=value)
+        if not isinstance(value, Mapping):
+            raise self.error(
+                "human",
+                f"must be a human model's name (e.g. noisy) or a mapping with its name and "
+                f"parameters, not {describe(value)}",
+            )
+        name = self.string(self.required(value, "name", "human"), "human.name")
+        params = {}
+        for key, item in value.items():
+            if key == "name":
+                continue
+            if isinstance(item, Mapping | list):
+                raise self.error(f"human.{key}", f"must be a number or text, not {describe(item)}")
+            params[str(key)] = item
+        return HumanSpec(name=name, params=params)
 
     def llm(self, value: Any) -> LLMSpec:
         value = self.mapping(value, "llm", LLM_KEYS)

@@ -235,18 +235,21 @@ def test_no_context_reads_without_dphi_or_weights_and_its_reference_keeps_the_we
     )
 
 
-def test_silence_falls_back_to_the_physical_step_as_run_does():
+def test_silence_leaves_the_physical_correction_in_charge_as_run_does():
     out = parse_json("")
-    assert out["silent"] is True and out["trace"] == {"silent": True}
-    assert set(out["gate"].values()) == set(out["mu"].values()) == {0.0}
-    assert out["fallback"]["reason"] == "no words came with this correction"
-    assert "phri" not in out["fallback"]["methods"] and "quicklap" in out["fallback"]["methods"]
-    # pHRI at its own rate (0.5 in C); every language rule at α = 1, as qlap run falls back.
+    assert out["silent"] is True and out["trace"] == {"silence": True}
+    assert set(out["gate"].values()) == {1.0}
+    assert set(out["confidence"].values()) == set(out["mu"].values()) == {0.0}
+    assert "fallback" not in out
+    # pHRI at its own rate (0.5 in C); masked at α(1 + ε_prior) = 1; quicklap w_φ·ΔΦ ≈ α·ΔΦ;
+    # language-only has no physical term and does not move (docs/humans.md#silence).
     assert out["delta"]["phri"]["cone_distance"] == pytest.approx(1.05)
-    for rule in ("masked", "language-only", "quicklap"):
-        assert out["delta"][rule] == out["dphi"]
+    dphi = np.array(list(out["dphi"].values()))
+    for rule in ("masked", "quicklap"):
+        np.testing.assert_allclose(list(out["delta"][rule].values()), dphi, rtol=1e-6)
+    assert set(out["delta"]["language-only"].values()) == {0.0}
     table = parse("", "--scenario", "driving/c", *C_CORRECTION)
     assert table.exit_code == 0 and "(silence)" in table.stdout
-    assert "fall back to the physical-only step" in table.stdout
+    assert "read as gate 1, confidence 0, μ 0" in table.stdout
     missing = parse("--scenario", "driving/c")
     assert missing.exit_code == 1 and "'' for a silent correction" in missing.stderr

@@ -111,18 +111,15 @@ def test_replay_scores_the_final_weights_without_corrections(tmp_path):
 
 
 def test_an_empty_utterance_is_silence_not_the_scenarios_words():
-    # No words: each correction falls back to the physical-only step α·ΔΦ and says so; the
-    # run is degraded (exit 1 unless --allow-fallback).
-    out = run_json("driving/c", "--method", "quicklap", "--utterance", "", "--allow-fallback")
-    assert out["utterance"] == "" and out["status"] == "degraded"
-    assert [f["reason"] for f in out["fallbacks"]] == ["no words came with this correction"] * 4
-    assert out["interpretations"] == [None] * 4
+    # No words: silence, which the rule handles (no fallback): quicklap steps w_φ·ΔΦ ≈ α·ΔΦ.
+    out = run_json("driving/c", "--method", "quicklap", "--utterance", "")
+    assert out["utterance"] == "" and out["status"] == "ok" and out["fallbacks"] == []
+    assert [i["trace"] for i in out["interpretations"]] == [{"silence": True}] * 4
     initial = np.array(list(out["weights_initial"].values()))
     final = np.array(list(out["final_weights"].values()))
-    np.testing.assert_allclose(final - initial, np.sum(out["dphi_per_update"], axis=0))
+    np.testing.assert_allclose(final - initial, np.sum(out["dphi_per_update"], axis=0), rtol=1e-5)
     table = runner.invoke(app, ["run", "driving/c", "--utterance", ""])
-    assert table.exit_code == 1 and "utterance: (silence)" in table.stdout
-    assert "no words came with this correction" in table.stdout
+    assert table.exit_code == 0 and "utterance: (silence)" in table.stdout
 
 
 def test_render_png(tmp_path):

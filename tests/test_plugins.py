@@ -186,8 +186,8 @@ BROKEN = {
     BadKeyword: "register_domains: register() got unknown keyword feature; it takes features, "
     "extra, description",
     UnknownHook: "it implements register_updater, which is not a qlap hook; the hooks are "
-    "register_commands, register_domains, register_llm_backends, register_scenarios, "
-    "register_updaters",
+    "register_commands, register_domains, register_humans, register_llm_backends, "
+    "register_scenarios, register_updaters",
     MissingScenario: "register_scenarios: registered scenario 'mine/x' as /no/such.yaml, which "
     "is not a file; ship the YAML as package data",
 }

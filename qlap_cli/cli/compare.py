@@ -6,7 +6,7 @@ from typing import Annotated
 
 import typer
 
-from qlap_cli import assemble
+from qlap_cli import assemble, humans
 from qlap_cli.cli.common import (
     ApiBaseOpt,
     BackendOpt,
@@ -16,6 +16,8 @@ from qlap_cli.cli.common import (
     OfflineOpt,
     RegretOpt,
     ReplaySeedsOpt,
+    RetriesOpt,
+    TimeoutOpt,
     TuneByOpt,
     backend_settings,
     echo_json,
@@ -76,6 +78,8 @@ def compare_command(
     cache: CacheOpt = None,
     no_cache: NoCacheOpt = False,
     offline: OfflineOpt = False,
+    timeout: TimeoutOpt = None,
+    retries: RetriesOpt = None,
     workers: Annotated[
         int | None,
         typer.Option(
@@ -86,13 +90,14 @@ def compare_command(
         ),
     ] = None,
     max_concurrency: Annotated[
-        int,
+        int | None,
         typer.Option(
             "--max-concurrency",
             min=1,
-            help="Episodes in flight at once (one process or task each) with a network backend.",
+            help="Episodes in flight at once (one process or Ray task each) with a network "
+            "backend (default: openai 8; local the server's slot count, 1 if it reports none).",
         ),
-    ] = 8,
+    ] = None,
     executor_name: Annotated[
         str,
         typer.Option(
@@ -135,11 +140,20 @@ def compare_command(
             "each rule at its best setting (see --tune-by); repeatable.",
         ),
     ] = None,
+    human: Annotated[
+        str | None,
+        typer.Option(
+            "--human",
+            help="A grid axis over simulated people, NAME[,NAME…] (e.g. expert,noisy,silent; "
+            "see docs/humans.md): each replaces the scenario's human: block at its defaults; "
+            "more than one also draws robustness.png.",
+        ),
+    ] = None,
     tune_by: TuneByOpt = "nmse",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
-    """Run every (scenario, method, setting, utterance, seed) episode; resume where a run
-    stopped.
+    """Run every (scenario, method, human, setting, utterance, seed) episode; resume where a
+    run stopped.
 
     Exits 1 when any row is degraded (a correction fell back to the physical-only step) or
     failed; rerunning the same command retries exactly those rows.
@@ -167,13 +181,24 @@ def compare_command(
     tune_metric = summary.tune_metric(tune_by)
     axes = [plan.parse_axis(text) for text in set_ or []]
     axes += [plan.parse_tune(text, [u.name for u in upds]) for text in tune or []]
+    if human is not None:
+        if any(a.key == plan.HUMAN for a in axes):
+            raise QlapError("give the simulated people with --human or --set human=..., not both")
+        people = plan.human_axis(human)
+        for person in people.values:
+            humans.option(person["name"], scns[0])
+        axes.insert(0, people)  # first, so --set human.sigma=... sets the chosen model's
     _check_axes(scns, upds, axes)
     words = plan.read_utterances(utterances)
-    settings = backend_settings(model, api_base, cache, no_cache, offline)
+    settings = backend_settings(model, api_base, cache, no_cache, offline, timeout, retries)
     network = False
     if any(u.uses_language for u in upds):
+        # Built here, before any episode, so a bad setting or an unreachable server is one line.
         probe = assemble.backend(scns[0], backend, **settings)
         network = bool(getattr(probe, "network", False))
+        if network and max_concurrency is None:
+            default = getattr(probe, "default_concurrency", None)
+            max_concurrency = default() if callable(default) else 8
     out_dir = outputs.output_dir(out)
     sweep_settings = plan.SweepSettings(
         backend=backend, backend_settings=settings, regret=regret, replay_seeds=replay_seeds
@@ -187,6 +212,11 @@ def compare_command(
         max_concurrency=max_concurrency,
         address=address,
     )
+    if network:
+        console.print(
+            f"[dim]{max_concurrency} episode{'' if max_concurrency == 1 else 's'} in flight "
+            "at once (--max-concurrency)[/dim]"
+        )
 
     def waiting(holder: str) -> None:
         typer.echo(
@@ -282,12 +312,15 @@ def _check_axes(scenarios, updaters, axes) -> None:
             except ScenarioError as err:
                 raise QlapError(f"{flag}: {err}") from None
 
+    people = any(a.key == plan.HUMAN for a in axes)
     for axis in axes:
+        if people and axis.key.startswith(f"{plan.HUMAN}."):
+            continue  # a person's parameter: checked below, with each --human it belongs to
         for value in axis.values:
             point = ((axis.key, value),)
             flag = "--set " if axis.methods is None else f"--tune {','.join(axis.methods)}:"
-            check(point, flag + plan.label(point))
-    combined = {plan.label(s): s for u in updaters for s in plan.settings_for(axes, u.name)}
+            check(point, flag + plan.describe(point))
+    combined = {plan.describe(s): s for u in updaters for s in plan.settings_for(axes, u.name)}
     for text, setting in combined.items():
         if len(setting) > 1:
             check(setting, f"the setting {text}")

@@ -17,7 +17,7 @@ def plugins_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
 ) -> None:
     """List installed plugins (distribution, version, description) and every domain, backend,
-    rule and scenario they registered. A plugin that was skipped says why."""
+    rule, human model and scenario they registered. A plugin that was skipped says why."""
     summaries = plugins.plugin_summaries()
     if as_json:
         echo_json(summaries)

@@ -6,7 +6,7 @@ from typing import Annotated, Any
 
 import typer
 
-from qlap_cli import assemble
+from qlap_cli import assemble, plugins
 from qlap_cli.cli.common import (
     ApiBaseOpt,
     BackendOpt,
@@ -16,6 +16,8 @@ from qlap_cli.cli.common import (
     OfflineOpt,
     RegretOpt,
     ReplaySeedsOpt,
+    RetriesOpt,
+    TimeoutOpt,
     backend_settings,
     echo_json,
     make_console,
@@ -45,12 +47,22 @@ def run_command(
     cache: CacheOpt = None,
     no_cache: NoCacheOpt = False,
     offline: OfflineOpt = False,
+    timeout: TimeoutOpt = None,
+    retries: RetriesOpt = None,
     utterance: Annotated[
         str | None,
         typer.Option(
             "--utterance",
             "-u",
             help="What the human says (default: the scenario's; '' for silent corrections).",
+        ),
+    ] = None,
+    human: Annotated[
+        str | None,
+        typer.Option(
+            "--human",
+            help="Simulated person who corrects (default: the scenario's human:, else expert); "
+            "see docs/humans.md.",
         ),
     ] = None,
     seed: Annotated[
@@ -78,9 +90,9 @@ def run_command(
 
     If the language backend fails on a correction, that update falls back to the physical-only
     step and the result is ``degraded``: the files are written, and the command exits 1 unless
-    --allow-fallback is given.
+    --allow-fallback is given. A silent correction is no fallback (see docs/humans.md).
     """
-    from qlap_cli import outputs, runner
+    from qlap_cli import humans, outputs, runner
 
     if utterance is not None:
         utterance = text_argument(utterance, "--utterance")
@@ -89,9 +101,22 @@ def run_command(
         typer.echo(f"no scenario given: running {scenario} (name one to choose another)", err=True)
     scn = assemble.scenario(scenario)
     upd = assemble.updater_option(method, "--method")
+    if human is not None and "," in human:
+        raise QlapError(
+            f"--human {human}: run corrects with one person; compare --human takes a list"
+        )
+    person = humans.option(human, scn) if human is not None else scn.human
+    if utterance is not None and humans.model(person.name).own_words:
+        speakers = ", ".join(n for n in plugins.humans().names() if not humans.model(n).own_words)
+        raise QlapError(
+            f"--utterance: the {person.name} human chooses its own words; drop --utterance or "
+            f"pick a human who says it ({speakers})"
+        )
     lm = (
         assemble.backend(
-            scn, backend, **backend_settings(model, api_base, cache, no_cache, offline)
+            scn,
+            backend,
+            **backend_settings(model, api_base, cache, no_cache, offline, timeout, retries),
         )
         if upd.uses_language
         else None
@@ -102,10 +127,18 @@ def run_command(
     # The episode, the oracle's (with --regret), and two replays per replay seed.
     episodes = 1 + regret + 2 * (1 + replay_seeds)
     with EpisodeProgress(scn.episode.steps * episodes, f"{scn.name} {upd.name}") as advance:
-        result = runner.run(scn, dom, upd, lm, utterance=utterance, seed=seed, progress=advance)
+        result = runner.run(
+            scn, dom, upd, lm, utterance=utterance, seed=seed, human=person, progress=advance
+        )
         if regret:
             oracle = runner.run(
-                scn, dom, assemble.updater("oracle"), None, seed=result.seed, progress=advance
+                scn,
+                dom,
+                assemble.updater("oracle"),
+                None,
+                seed=result.seed,
+                human=person,
+                progress=advance,
             )
             runner.with_regret(result, oracle)
         runner.with_replay(result, dom, held_out=replay_seeds, progress=advance)
@@ -175,6 +208,10 @@ def print_run(
         updates = len(data["weights_per_update"])
         line += f" ({len(data['fallbacks'])} of {updates} updates fell back)"
     console.print(line + f" · {data['wall_s']:.2f} s")
+    human = data["human"]
+    if human["name"] != "expert":
+        params = ", ".join(f"{k}={v}" for k, v in human.items() if k != "name")
+        console.print(f"human: {human['name']}" + (f" ({params})" if params else ""))
     replay = data.get("replay") or {}  # a live session (qlap play) has none
     if "error" in replay:
         console.print(f"no replay: {replay['error']}", style="yellow")
@@ -195,6 +232,12 @@ def print_run(
         console.print("utterance: (silence) — no language model asked")
     elif data["utterance"]:
         console.print(f"utterance: “{data['utterance']}” via {data['backend']['backend']}")
+    elif data["backend"]["backend"] is not None:
+        said = " · ".join(
+            f"{i + 1} “{c['words']}”" if c["words"] is not None else f"{i + 1} (silent)"
+            for i, c in enumerate(data["corrections"])
+        )
+        console.print(f"words: {said} via {data['backend']['backend']}")
     for fb in data["fallbacks"]:
         console.print(
             f"update {fb['update']}: physical-only fallback {fb['step']} — {fb['reason']}",

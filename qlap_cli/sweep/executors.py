@@ -33,7 +33,7 @@ def executor_factory(
     *,
     workers: int | None,
     network: bool,
-    max_concurrency: int,
+    max_concurrency: int | None,
     address: str | None,
 ) -> Callable[[int], Executor]:
     """What ``--executor kind`` names, as ``execute.sweep``'s ``make_executor``; a one-line

@@ -113,6 +113,7 @@ def _rows(job: Job, base: dict[str, Any]) -> list[dict[str, Any]]:
         {
             "scenario": job.scenario,
             "method": job.method,
+            "human": job.human,
             "overrides": job.overrides,
             "utterance": u,
             "seed": job.seed,

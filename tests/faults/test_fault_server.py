@@ -45,7 +45,8 @@ def timed(func, *args):
 def test_a_server_that_is_down(tmp_path):
     result, took = timed(parse, dead_url(), "--no-cache")
     line = one_line_error(result)
-    assert "cannot reach" in line and "after 2 attempts" in line and "--api-base" in line
+    # Found out by the start-up probe of the model list, before any interpretation is asked.
+    assert "cannot reach" in line and "is the server running?" in line and "--api-base" in line
     assert took < 5
 
 

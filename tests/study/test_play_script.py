@@ -87,18 +87,21 @@ def test_replaying_other_language_rules_reinterprets_the_words(session):
     assert rows["masked"]["final_weights"]["cone_distance"] > 1.0
 
 
-def test_a_silent_correction_falls_back_to_the_physical_step(tmp_path):
+def test_a_silent_correction_leaves_the_physical_step_in_charge(tmp_path):
     scenario = short_scenario(tmp_path)
     script = write_script(tmp_path / "silent.jsonl", [(20, 25)])
     out = tmp_path / "s"
     result = play(str(scenario), "--input", f"script:{script}", "--headless", "--out", str(out))
     assert result.exit_code == 0, result.output
     data = json.loads((out / "session.json").read_text())
-    assert data["fallbacks"] == [
-        {"update": 1, "reason": "no words came with this correction", "step": "1·ΔΦ"}
-    ]
-    assert data["status"] == "degraded"
-    assert data["interpretations"] == [None] and data["utterances"] == []
+    assert data["fallbacks"] == [] and data["utterances"] == []
+    assert data["status"] == "ok"
+    (silence,) = data["interpretations"]
+    assert silence["trace"] == {"silence": True} and set(silence["gate"].values()) == {1.0}
+    # quicklap reads silence as gate 1, confidence 0, μ 0: the step w_φ·ΔΦ with w_φ ≈ α = 1.
+    names = data["features"]
+    moved = [data["final_weights"][n] - data["weights_initial"][n] for n in names]
+    np.testing.assert_allclose(moved, data["dphi_per_update"][0], rtol=1e-6)
     replayed = runner.invoke(app, ["replay", str(out), "--methods", "quicklap", "--json"])
     row = json.loads(replayed.stdout)["methods"][0]
     assert row["final_weights"] == data["final_weights"]

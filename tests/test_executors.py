@@ -2,6 +2,7 @@
 files shipped to workers that lack them, and one-line errors for the executor flags."""
 
 import csv
+import socket
 import sys
 from pathlib import Path
 
@@ -108,5 +109,21 @@ def test_executor_flags_are_one_line(tmp_path, monkeypatch):
     ]
     for extra, message in cases:
         result = runner.invoke(app, [*base, *extra])
+        assert result.exit_code == 1, result.output
+        assert message in result.stderr and result.stderr.count("\n") == 1
+
+
+def test_an_address_nobody_answers_is_one_line_not_a_hang(tmp_path):
+    pytest.importorskip("ray")
+    with socket.socket() as probe:  # a port that was free a moment ago: nothing listens there
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    base = ["compare", "driving/c", "--methods", "phri", "--seeds", "1", "--executor", "ray"]
+    cases = [
+        (f"127.0.0.1:{port}", f"--address 127.0.0.1:{port}: nothing answers at 127.0.0.1:{port}"),
+        ("headnode", "--address headnode: give 'auto', HOST:PORT"),
+    ]
+    for address, message in cases:
+        result = runner.invoke(app, [*base, "--address", address, "--out", str(tmp_path / "o")])
         assert result.exit_code == 1, result.output
         assert message in result.stderr and result.stderr.count("\n") == 1

@@ -375,8 +375,7 @@ def test_run_human_flag(tmp_path):
     several = cli.invoke(app, ["run", "driving/c", "--human", "expert,noisy"])
     assert several.exit_code == 1
     assert several.stderr == (
-        "error: --human expert,noisy: run corrects with one person; compare --human takes a "
-        "list\n"
+        "error: --human expert,noisy: run corrects with one person; compare --human takes a list\n"
     )
     bad = cli.invoke(app, ["run", "driving/c", "--human", "silent", "--utterance", "hi"])
     assert bad.exit_code == 1

@@ -12,7 +12,9 @@ plugin a scenario uses) installed, not the driver's files.
 from __future__ import annotations
 
 import hashlib
+import socket
 import tempfile
+import warnings
 from collections.abc import Callable, Sequence
 from concurrent.futures import Executor, Future
 from dataclasses import replace
@@ -91,15 +93,19 @@ class RayExecutor(Executor):
     ) -> None:
         ray = _import_ray()
         self._ray = ray
+        if address is not None:
+            check_reachable(address)
         self._owned = not ray.is_initialized()  # connected here, so disconnected here
         if self._owned:
             try:
-                ray.init(
-                    address=address,
-                    include_dashboard=False,
-                    log_to_driver=False,
-                    logging_level="ERROR",
-                )
+                with warnings.catch_warnings():
+                    warnings.simplefilter("ignore")  # Ray's timeout warning repeats our error
+                    ray.init(
+                        address=address,
+                        include_dashboard=False,
+                        log_to_driver=False,
+                        logging_level="ERROR",
+                    )
             except (ConnectionError, ValueError, RuntimeError) as err:
                 where = f"--address {address}" if address else "--executor ray"
                 first = str(err).strip().splitlines()[0] if str(err).strip() else type(err)
@@ -144,6 +150,31 @@ class RayExecutor(Executor):
                 self._ray.cancel(ref)
         if self._owned:
             self._ray.shutdown()
+
+
+def check_reachable(address: str, timeout: float = 5.0) -> None:
+    """A one-line error now if nothing listens at ``address``'s host and port.
+
+    Ray itself retries an unreachable head for minutes, printing its own log lines; ``auto``
+    (the cluster this machine is part of) and ``local`` (a new one) are left to Ray.
+    """
+    if address in ("auto", "local"):
+        return
+    hostport = address.removeprefix("ray://")
+    host, _, port_text = hostport.rpartition(":")
+    if not host or not port_text.isdigit():
+        raise QlapError(
+            f"--address {address}: give 'auto', HOST:PORT (the head's GCS, e.g. :6379) or "
+            "ray://HOST:PORT (its client server, e.g. :10001)"
+        )
+    try:
+        socket.create_connection((host.strip("[]"), int(port_text)), timeout=timeout).close()
+    except OSError as err:
+        reason = err.strerror or type(err).__name__
+        raise QlapError(
+            f"--address {address}: nothing answers at {host}:{port_text} ({reason}); start the "
+            "cluster's head with 'ray start --head' or leave out --address for a local one"
+        ) from None
 
 
 def _run_shipped(

@@ -42,26 +42,22 @@ pm = pluggy.PluginManager("qlap")
 pm.add_hookspecs(hookspecs)
 
 
-def _check_updater(entry: Entry, obj: Any) -> str | None:
-    if not isinstance(obj, Updater):
-        return f"'{entry.name}' as {type(obj).__name__}, not a qlap_cli.updaters.Updater"
-    if obj.name != entry.name:
-        return (
-            f"'{entry.name}', but its Updater is named '{obj.name}'; give register() and "
-            "Updater() the same name"
-        )
-    return None
+def _instance_of(cls: type) -> Check:
+    """A registration check: the object is a ``cls`` named as it was registered."""
+    kind = cls.__name__
+    where = f"{cls.__module__}.{kind}"
 
+    def check(entry: Entry, obj: Any) -> str | None:
+        if not isinstance(obj, cls):
+            return f"'{entry.name}' as {type(obj).__name__}, not a {where}"
+        if obj.name != entry.name:
+            return (
+                f"'{entry.name}', but its {kind} is named '{obj.name}'; give register() and "
+                f"{kind}() the same name"
+            )
+        return None
 
-def _check_human(entry: Entry, obj: Any) -> str | None:
-    if not isinstance(obj, HumanModel):
-        return f"'{entry.name}' as {type(obj).__name__}, not a qlap_cli.humans.HumanModel"
-    if obj.name != entry.name:
-        return (
-            f"'{entry.name}', but its HumanModel is named '{obj.name}'; give register() and "
-            "HumanModel() the same name"
-        )
-    return None
+    return check
 
 
 def _check_factory(entry: Entry, obj: Any) -> str | None:
@@ -95,8 +91,8 @@ class Kind:
 KINDS = (
     Kind("register_domains", "domain", "domains", ("features", "extra"), _check_factory),
     Kind("register_llm_backends", "language backend", "backends", ("extra",), _check_factory),
-    Kind("register_updaters", "updater", "updaters", (), _check_updater),
-    Kind("register_humans", "human model", "humans", (), _check_human),
+    Kind("register_updaters", "updater", "updaters", (), _instance_of(Updater)),
+    Kind("register_humans", "human model", "humans", (), _instance_of(HumanModel)),
     Kind("register_scenarios", "scenario", "scenarios", (), _check_scenario, lazy=False),
 )
 

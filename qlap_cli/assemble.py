@@ -8,7 +8,7 @@ from typing import Any
 
 from qlap_cli import humans, plugins
 from qlap_cli.backends import LanguageBackend
-from qlap_cli.boundary import CheckedDomain, crash
+from qlap_cli.boundary import CheckedDomain, plugin_crash
 from qlap_cli.errors import PluginError, QlapError
 from qlap_cli.scenario import Overrides, RuleCatalog, Scenario, load_scenario
 from qlap_cli.updaters import Updater
@@ -108,15 +108,14 @@ def domain(scn: Scenario) -> CheckedDomain:
     factory = registry.load(scn.domain)
     label = plugins.label("register_domains", scn.domain, fallback=f"domain '{scn.domain}'")
     build = getattr(factory, "from_scenario", factory)
-    try:
+    source = scn.path or "the scenario"
+    with plugin_crash(
+        lambda c: (
+            f"{label}: building it from {source} raised {c}; fix the domain's from_scenario()"
+        ),
+        PluginError,
+    ):
         inner = build(scn)
-    except QlapError:
-        raise
-    except Exception as err:  # noqa: BLE001 - a plugin's crash becomes one line naming it
-        raise PluginError(
-            f"{label}: building it from {scn.path or 'the scenario'} raised {crash(err)}; "
-            "fix the domain's from_scenario()"
-        ) from err
     return CheckedDomain(inner, scn.feature_names, label)
 
 

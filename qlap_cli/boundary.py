@@ -8,7 +8,8 @@ fix, so a broken plugin makes its episode ``failed`` instead of producing NaN nu
 from __future__ import annotations
 
 import traceback
-from collections.abc import Mapping, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import contextmanager
 from typing import Any
 
 import numpy as np
@@ -99,6 +100,7 @@ class CheckedDomain:
         return facts
 
     def _call(self, method: str, *args: Any, **kwargs: Any) -> Any:
+        # Every step calls this: a plain try costs nothing, a context manager microseconds.
         try:
             return getattr(self.inner, method)(*args, **kwargs)
         except QlapError:
@@ -145,19 +147,15 @@ def rule_delta(
 ) -> np.ndarray:
     """Δθ of ``updater`` at correction ``index`` (0-based), checked: one finite number per
     feature, or a :class:`ContractError` naming the rule and its plugin."""
-    try:
+    label = rule_label(updater)
+    with plugin_crash(
+        lambda c: f"{label}: delta() raised {c} at correction {index + 1}; fix the rule"
+    ):
         delta = updater.delta(inputs)
-    except QlapError:
-        raise
-    except Exception as err:  # noqa: BLE001 - a plugin's crash becomes one line naming it
-        raise ContractError(
-            f"{rule_label(updater)}: delta() raised {crash(err)} at correction {index + 1}; "
-            "fix the rule"
-        ) from err
     return check_vector(
         delta,
         names,
-        who=rule_label(updater),
+        who=label,
         what=f"delta() at correction {index + 1}",
         fix="return one finite Δθ per feature (guard divisions by zero)",
     )
@@ -188,6 +186,20 @@ def check_weights(updater: Updater, theta: np.ndarray, names: Sequence[str], ind
 def rule_label(updater: Updater) -> str:
     """``updater 'x' of plugin 'p' (dist 1.0)``, or ``rule 'x'`` for one no plugin registered."""
     return plugins.label("register_updaters", updater.name, fallback=f"rule '{updater.name}'")
+
+
+@contextmanager
+def plugin_crash(
+    message: Callable[[str], str], error: type[QlapError] = ContractError
+) -> Iterator[None]:
+    """A plugin's exception inside the block becomes one ``error`` line, ``message`` of its
+    :func:`crash` text; qlap's own errors pass through as they are."""
+    try:
+        yield
+    except QlapError:
+        raise
+    except Exception as err:  # noqa: BLE001 - a plugin's crash becomes one line naming it
+        raise error(message(crash(err))) from err
 
 
 def crash(err: BaseException) -> str:

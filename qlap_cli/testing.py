@@ -35,6 +35,16 @@ class ScriptedChat(ChatBackend):
         return self.replies.popleft()
 
 
+def one_line_error(result: Any) -> str:
+    """The single ``error: …`` line a failed command (a ``CliRunner`` result) printed on
+    stderr, asserting exit code 1 and no traceback."""
+    assert result.exit_code == 1, result.output
+    lines = result.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
+    assert "Traceback" not in result.output
+    return lines[0]
+
+
 @contextmanager
 def registered(plugin: Any, name: str | None = None) -> Iterator[Any]:
     """``plugin`` (a module or object with hooks) registered with qlap for the block, as if it

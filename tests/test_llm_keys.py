@@ -7,16 +7,10 @@ import stat
 from typer.testing import CliRunner
 
 from qlap_cli.cli import app
+from qlap_cli.testing import one_line_error
 
 runner = CliRunner()
 DUMMY_KEY = "sk-test-0123456789abcdefDUMMY"
-
-
-def one_line_error(result):
-    assert result.exit_code == 1, result.output
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    return lines[0]
 
 
 def test_keys_are_stored_with_mode_600_and_never_printed(tmp_path):

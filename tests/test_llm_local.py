@@ -14,6 +14,7 @@ from typer.testing import CliRunner
 from qlap_cli import assemble
 from qlap_cli.cli import app
 from qlap_cli.interpreter import Interpreter
+from qlap_cli.testing import one_line_error
 
 pytest.importorskip("litellm")
 pytestmark = pytest.mark.llm
@@ -34,14 +35,6 @@ def parse(url, *extra, model="llama3", text="Steer clear of the cone.", as_json=
 def parsed(result):
     assert result.exit_code == 0, result.output
     return json.loads(result.stdout)
-
-
-def one_line_error(result):
-    assert result.exit_code == 1, result.output
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    assert "Traceback" not in result.output
-    return lines[0]
 
 
 # -- each server's dialect, detected once per endpoint ------------------------------------

@@ -14,7 +14,7 @@ import qlap_point
 from qlap_cli import boundary, hookimpl
 from qlap_cli.cli import app
 from qlap_cli.errors import ContractError
-from qlap_cli.testing import registered
+from qlap_cli.testing import one_line_error, registered
 from qlap_cli.updaters import Updater
 from qlap_point.domain import PointDomain
 
@@ -100,12 +100,9 @@ def scenario(tmp_path, domain="point", steps=40, windows=((10, 15), (25, 30))):
     return str(path)
 
 
-def one_line_error(result):
-    assert result.exit_code == 1, result.output
-    assert "Traceback" not in result.output
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    return lines[0].removeprefix("error: ")
+def error_message(result):
+    """The one ``error:`` line's message, without the prefix."""
+    return one_line_error(result).removeprefix("error: ")
 
 
 @pytest.mark.parametrize(
@@ -139,12 +136,12 @@ def one_line_error(result):
 def test_a_domain_that_breaks_its_contract_is_one_line(tmp_path, domain, message):
     for extra in ([], ["--json"], ["--out", str(tmp_path / "out")]):
         result = runner.invoke(app, ["run", scenario(tmp_path, domain), "-m", "phri", *extra])
-        assert one_line_error(result) == message
+        assert error_message(result) == message
     assert not (tmp_path / "out" / "result.json").exists()
 
 
 def test_a_domain_crash_names_the_method_and_the_line(tmp_path):
-    line = one_line_error(runner.invoke(app, ["run", scenario(tmp_path, "crashing-plan")]))
+    line = error_message(runner.invoke(app, ["run", scenario(tmp_path, "crashing-plan")]))
     assert line.startswith(
         "domain 'crashing-plan' of plugin 'faults': plan() raised ZeroDivisionError: division "
         "by zero (at "
@@ -176,11 +173,11 @@ def test_a_domain_crash_names_the_method_and_the_line(tmp_path):
     ],
 )
 def test_a_rule_that_breaks_its_contract_fails_the_episode_not_a_fallback(tmp_path, rule, message):
-    assert one_line_error(runner.invoke(app, ["run", scenario(tmp_path), "-m", rule])) == message
+    assert error_message(runner.invoke(app, ["run", scenario(tmp_path), "-m", rule])) == message
 
 
 def test_a_rule_crash_is_one_line(tmp_path):
-    line = one_line_error(runner.invoke(app, ["run", scenario(tmp_path), "-m", "crashing-rule"]))
+    line = error_message(runner.invoke(app, ["run", scenario(tmp_path), "-m", "crashing-rule"]))
     assert line.startswith(
         "updater 'crashing-rule' of plugin 'faults': delta() raised KeyError: \"learning "
         "parameter 'no_such_parameter' is not declared by any installed rule;"
@@ -189,7 +186,7 @@ def test_a_rule_crash_is_one_line(tmp_path):
 
 def test_parse_checks_plugin_rules_too():
     result = runner.invoke(app, ["parse", "Mind the cone.", "--methods", "phri,nan-rule"])
-    assert one_line_error(result).startswith(
+    assert error_message(result).startswith(
         "updater 'nan-rule' of plugin 'faults': delta() at correction 1 is nan for "
         "speed_desirability"
     )

@@ -29,15 +29,6 @@ def qlap(*args: str):
     return runner.invoke(app, [str(a) for a in args])
 
 
-def one_line_error(result) -> str:
-    """The single ``error:`` line a failed command printed (and nothing like a traceback)."""
-    assert result.exit_code == 1, result.output
-    lines = result.stderr.strip().splitlines()
-    assert len(lines) == 1 and lines[0].startswith("error: "), result.stderr
-    assert "Traceback" not in result.output
-    return lines[0]
-
-
 def short_scenario(tmp_path: Path, name: str = "F", steps: int = 60, **extra) -> str:
     """Scenario C cut to ``steps`` steps and two corrections, named ``name``."""
     raw = yaml.safe_load((ROOT / "scenarios" / "driving" / "c.yaml").read_text())

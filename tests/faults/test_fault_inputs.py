@@ -6,9 +6,10 @@ from pathlib import Path
 
 import pytest
 import yaml
-from faultkit import ROOT, one_line_error, qlap, rows, short_scenario
+from faultkit import ROOT, qlap, rows, short_scenario
 
 from qlap_cli.outputs import write_json
+from qlap_cli.testing import one_line_error
 
 pytestmark = pytest.mark.driving
 

@@ -8,7 +8,9 @@ import time
 import pytest
 from fake_openai import FakeOpenAI, Fault, content, gzip_bomb
 from fake_openai import status as http_status
-from faultkit import GOOD, dead_url, local, one_line_error, qlap, short_scenario
+from faultkit import GOOD, dead_url, local, qlap, short_scenario
+
+from qlap_cli.testing import one_line_error
 
 pytest.importorskip("litellm")
 pytestmark = pytest.mark.llm

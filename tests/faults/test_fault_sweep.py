@@ -15,7 +15,6 @@ from faultkit import (
     alive,
     children,
     local,
-    one_line_error,
     qlap,
     qlap_process,
     rows,
@@ -24,6 +23,7 @@ from faultkit import (
 )
 
 from qlap_cli.sweep import pool
+from qlap_cli.testing import one_line_error
 
 pytestmark = pytest.mark.driving
 linux = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads /proc")
@@ -101,35 +101,12 @@ def test_the_pool_never_has_more_workers_than_jobs(tmp_path, monkeypatch):
     real = pool.process_pool
     monkeypatch.setattr(pool, "process_pool", lambda n, **kw: sizes.append(n) or real(n, **kw))
     scenario = short_scenario(tmp_path)
-    result = qlap(
-        "compare",
-        scenario,
-        "--methods",
-        "phri",
-        "--seed-list",
-        "1,2",
-        "--workers",
-        "1000",
-        "--out",
-        tmp_path / "o",
-    )
+    args = ["compare", scenario, "--methods", "phri", "--seed-list", "1,2"]
+    args += ["--workers", "1000", "--out", tmp_path / "o"]
+    result = qlap(*args)
     assert result.exit_code == 0, result.output
     assert sizes == [2]
-    assert (
-        qlap(
-            "compare",
-            scenario,
-            "--methods",
-            "phri",
-            "--seed-list",
-            "1,2",
-            "--workers",
-            "1000",
-            "--out",
-            tmp_path / "o",
-        ).exit_code
-        == 0
-    )
+    assert qlap(*args).exit_code == 0
     assert sizes == [2]  # nothing left to run: no pool at all
 
 

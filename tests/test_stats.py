@@ -1,0 +1,107 @@
+"""The statistics every table reports: exact where the maths gives the number."""
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats as scipy_stats
+
+from qlap_cli.sweep import stats
+
+
+def test_holm_on_known_pvalues():
+    # Sorted 0.005, 0.01, 0.03, 0.04 times 4, 3, 2, 1 = 0.02, 0.03, 0.06, 0.04; made
+    # non-decreasing: 0.02, 0.03, 0.06, 0.06.
+    assert stats.holm([0.01, 0.04, 0.03, 0.005]) == pytest.approx([0.03, 0.06, 0.06, 0.02])
+    assert stats.holm([0.5, 0.6]) == [1.0, 1.0]
+    adjusted = stats.holm([0.01, math.nan, 0.02])
+    assert adjusted[0] == pytest.approx(0.02) and adjusted[2] == pytest.approx(0.02)
+    assert math.isnan(adjusted[1])
+    assert stats.holm([]) == []
+
+
+def test_sign_test_is_exact():
+    # Six wins of six: 2 · (1/2)^6; five of six: 2 · 7/64; zeros are dropped.
+    assert stats.sign_test([-1, -2, -3, -1, -2, -3]) == pytest.approx(0.03125)
+    assert stats.sign_test([-1, -1, -1, -1, -1, 1]) == pytest.approx(0.21875)
+    assert stats.sign_test([-1, -1, -1, -1, -1, -1, 0, 0]) == pytest.approx(0.03125)
+    assert stats.sign_test([0.0, 0.0]) == 1.0
+
+
+def test_probability_of_improvement_counts_ties_as_half():
+    assert stats.probability_of_improvement([1, 2, 3], [2, 2, 2]) == pytest.approx(0.5)
+    assert stats.probability_of_improvement([1, 1], [2, 2]) == 1.0
+    assert math.isnan(stats.probability_of_improvement([], []))
+
+
+def test_effective_n_counts_distinct_finite_outcomes():
+    assert stats.effective_n([0.3, 0.3, 0.3]) == 1
+    assert stats.effective_n([0.3, 0.30000000000000004, math.nan]) == 2
+
+
+def test_bootstrap_ci_is_scipys_bca_over_distinct_values():
+    values = [0.21, 0.25, 0.27, 0.30, 0.33, 0.40]
+    expected = scipy_stats.bootstrap(
+        (np.array(values),),
+        np.mean,
+        n_resamples=stats.RESAMPLES,
+        rng=np.random.default_rng(stats.SEED),
+    ).confidence_interval
+    ci = stats.bootstrap_ci(values)
+    assert ci == pytest.approx((expected.low, expected.high))
+    assert ci[0] < np.mean(values) < ci[1]
+    # Copies change nothing: five identical seeds are one outcome.
+    assert stats.bootstrap_ci(values * 5) == ci
+    assert stats.bootstrap_ci([0.5] * 30) is None
+    # Rebuilt from the same rows, the same interval to the last digit.
+    assert stats.bootstrap_ci(values) == ci
+
+
+def test_paired_on_a_known_set():
+    reference = np.array([0.50, 0.52, 0.47, 0.55, 0.49, 0.51])
+    rule = reference - np.array([0.10, 0.12, 0.08, 0.11, 0.09, 0.13])
+    result = stats.paired(rule, reference)
+    assert result.diff == pytest.approx(-0.105)
+    assert (result.n, result.n_effective) == (6, 6)
+    assert result.p_improve == 1.0
+    assert result.p_value == pytest.approx(0.03125)
+    assert result.ci[1] < 0 and result.verdict == "better"
+    # Five seeds that are copies of each unit: 30 matched units, the same six outcomes.
+    copies = stats.paired(np.repeat(rule, 5), np.repeat(reference, 5))
+    assert (copies.n, copies.n_effective) == (30, 6)
+    assert copies.ci == result.ci and copies.p_value == result.p_value
+    # The reference against the rule is worse by as much.
+    back = stats.paired(reference, rule)
+    assert back.verdict == "worse" and back.diff == pytest.approx(0.105)
+    assert back.p_improve == 0.0
+
+
+def test_paired_verdicts_within_noise_and_undetermined():
+    mixed = stats.paired([1.0, 2.0, 3.0, 4.0], [2.0, 1.0, 4.0, 3.0])
+    assert mixed.diff == 0.0 and mixed.verdict == "within noise"
+    assert mixed.p_value == 1.0 and mixed.p_improve == 0.5
+    # Every unit gave the same difference: no spread to judge noise by.
+    same = stats.paired([1.0, 1.0, 1.0], [2.0, 2.0, 2.0])
+    assert (same.n, same.n_effective, same.ci, same.verdict) == (3, 1, None, "undetermined")
+    empty = stats.paired([math.nan], [1.0])
+    assert empty.n == 0 and empty.verdict == "undetermined"
+    with pytest.raises(ValueError, match="2 rule values against 1"):
+        stats.paired([1.0, 2.0], [1.0])
+
+
+def test_higher_is_better_metrics_flip_the_verdict_not_the_difference():
+    reference = [1.0, 1.1, 0.9, 1.2, 1.0]
+    rule = [2.0, 2.3, 1.8, 2.1, 2.2]
+    result = stats.paired(rule, reference, lower_is_better=False)
+    assert result.diff > 0 and result.verdict == "better" and result.p_improve == 1.0
+
+
+def test_bimodal_is_the_gap_rule():
+    # pHRI in CPC-4 at rate 1: two clumps far apart.
+    assert stats.bimodal([-235.0, -220.0, 200.0, 230.0, 239.0])
+    assert not stats.bimodal([1.0, 2.0, 3.0, 4.0, 5.0])
+    # One outlier is not a second mode; nor are fewer than four distinct outcomes.
+    assert not stats.bimodal([1.0, 1.1, 1.2, 1.3, 50.0])
+    assert not stats.bimodal([0.0, 0.0, 10.0, 10.0])
+    # The gap must beat both clumps' ranges together: the widest, 5 → 8, is not wider than 5 + 2.
+    assert not stats.bimodal([0.0, 2.0, 3.0, 5.0, 8.0, 10.0])

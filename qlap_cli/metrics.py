@@ -24,6 +24,24 @@ def normalised(weights: np.ndarray) -> np.ndarray:
     return scaled / np.linalg.norm(scaled)
 
 
+#: Directions this close to θ*'s (per component, unit vectors) are θ*'s up to float rounding.
+SAME_DIRECTION_ATOL = 1e-12
+
+
+def at_truth_scale(weights: np.ndarray, truth: np.ndarray) -> np.ndarray:
+    """``weights``' direction at θ*'s length, ``θ̂/‖θ̂‖·‖θ*‖``: what the learner wants, on the
+    scale the planner was tuned for, so a replay measures the direction and not the size.
+
+    A direction equal to θ*'s up to float rounding gives θ* itself, so every positive multiple
+    of θ* replays exactly as θ* does; zero weights stay zero.
+    """
+    truth = np.asarray(truth, dtype=float)
+    direction = normalised(weights)
+    if np.allclose(direction, normalised(truth), rtol=0.0, atol=SAME_DIRECTION_ATOL):
+        return truth.copy()
+    return direction * np.linalg.norm(truth)
+
+
 def nmse(weights: np.ndarray, truth: np.ndarray) -> float:
     """Σ_i (θ̂_i/‖θ̂‖ − θ*_i/‖θ*‖)²: the sum form the paper's tables report."""
     return float(np.sum((normalised(weights) - normalised(truth)) ** 2))

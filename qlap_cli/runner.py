@@ -352,6 +352,9 @@ def with_replay(
     the episode's seed (and on ``held_out`` other seeds), scored with θ*, against θ* replayed
     the same way. ``oracle_return(seed)`` gives θ*'s replay return (computed here unless given,
     e.g. from a cache); weights equal to θ* reuse it, so the oracle's regret is exactly 0.
+    ``regret_direction`` replays the weights' direction at θ*'s length instead
+    (:func:`~qlap_cli.metrics.at_truth_scale`): scale-free, so any positive multiple of θ*
+    scores exactly 0 there, where the raw ``regret`` depends on how large the weights grew.
     A domain that cannot plan with the weights leaves ``replay`` with only its ``error``."""
     scn = result.scenario
     truth = scn.ground_truth
@@ -361,6 +364,8 @@ def with_replay(
         def oracle_return(seed: int) -> float:
             return replay_return(scn, domain, truth, seed, progress)
 
+    rescaled = metrics.at_truth_scale(final, truth)
+
     def replay(seed: int) -> dict[str, float]:
         best = oracle_return(seed)
         got = (
@@ -368,7 +373,19 @@ def with_replay(
             if np.array_equal(final, truth)
             else replay_return(scn, domain, final, seed, progress)
         )
-        return {"return": got, "oracle_return": best, "regret": best - got}
+        if np.array_equal(rescaled, truth):
+            aimed = best
+        elif np.array_equal(rescaled, final):
+            aimed = got
+        else:
+            aimed = replay_return(scn, domain, rescaled, seed, progress)
+        return {
+            "return": got,
+            "oracle_return": best,
+            "regret": best - got,
+            "return_direction": aimed,
+            "regret_direction": best - aimed,
+        }
 
     try:
         result.replay = {"seed": result.seed, **replay(result.seed)}
@@ -379,7 +396,7 @@ def with_replay(
                 "seeds": seeds,
                 **{
                     k: float(np.mean([e[k] for e in each]))
-                    for k in ("return", "oracle_return", "regret")
+                    for k in each[0]
                 },
                 "per_seed": [{"seed": s, **e} for s, e in zip(seeds, each, strict=True)],
             }

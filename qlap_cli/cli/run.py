@@ -124,8 +124,9 @@ def run_command(
     out_dir = outputs.output_dir(out) if out else None
     render_path = _render_path(render) if render else None
     dom = assemble.domain(scn)
-    # The episode, the oracle's (with --regret), and two replays per replay seed.
-    episodes = 1 + regret + 2 * (1 + replay_seeds)
+    # The episode, the oracle's (with --regret), and up to three replays per replay seed
+    # (θ*, the final weights, their direction at θ*'s length).
+    episodes = 1 + regret + 3 * (1 + replay_seeds)
     with EpisodeProgress(scn.episode.steps * episodes, f"{scn.name} {upd.name}") as advance:
         result = runner.run(
             scn, dom, upd, lm, utterance=utterance, seed=seed, human=person, progress=advance
@@ -220,6 +221,11 @@ def print_run(
             f"replay without corrections, seed {replay['seed']}: regret {replay['regret']:.2f} "
             f"(θ*·ΣΦ {replay['return']:.2f}; θ* itself {replay['oracle_return']:.2f})"
         )
+        if "regret_direction" in replay:
+            console.print(
+                f"replay of the weights' direction at ‖θ*‖: regret "
+                f"{replay['regret_direction']:.2f} (θ*·ΣΦ {replay['return_direction']:.2f})"
+            )
     held = replay.get("held_out")
     if held:
         console.print(

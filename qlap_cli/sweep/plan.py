@@ -197,7 +197,7 @@ class SweepSettings:
 
 
 #: Bumped when rows gain or change measures, so a resumed sweep re-runs rows made before.
-ROW_FORMAT = 2
+ROW_FORMAT = 3
 
 
 def plan(

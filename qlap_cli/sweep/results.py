@@ -69,10 +69,15 @@ def replay_columns(replay: dict[str, Any] | None) -> dict[str, float]:
         "replay_oracle_return": replay["oracle_return"],
         "replay_regret": replay["regret"],
     }
+    if "regret_direction" in replay:  # results written before the direction replay lack it
+        out["replay_regret_direction"] = replay["regret_direction"]
+        out["replay_return_direction"] = replay["return_direction"]
     held = replay.get("held_out")
     if held:
         out["replay_regret_held_out"] = held["regret"]
         out["replay_return_held_out"] = held["return"]
+        if "regret_direction" in held:
+            out["replay_regret_direction_held_out"] = held["regret_direction"]
     return out
 
 
@@ -143,7 +148,15 @@ def write_results(path: Path, rows: Iterable[dict[str, Any]]) -> list[str]:
 
     rows = list(rows)
     columns: dict[str, None] = dict.fromkeys(
-        [*KEY_COLUMNS, "status", "error", "nmse", "nmse_mean", "replay_regret"]
+        [
+            *KEY_COLUMNS,
+            "status",
+            "error",
+            "nmse",
+            "nmse_mean",
+            "replay_regret_direction",
+            "replay_regret",
+        ]
     )
     for row in rows:
         columns.update(dict.fromkeys(row))

@@ -394,10 +394,7 @@ def with_replay(
             each = [replay(s) for s in seeds]
             result.replay["held_out"] = {
                 "seeds": seeds,
-                **{
-                    k: float(np.mean([e[k] for e in each]))
-                    for k in each[0]
-                },
+                **{k: float(np.mean([e[k] for e in each])) for k in each[0]},
                 "per_seed": [{"seed": s, **e} for s, e in zip(seeds, each, strict=True)],
             }
     except ContractError as err:

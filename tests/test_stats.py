@@ -105,3 +105,14 @@ def test_bimodal_is_the_gap_rule():
     assert not stats.bimodal([0.0, 0.0, 10.0, 10.0])
     # The gap must beat both clumps' ranges together: the widest, 5 → 8, is not wider than 5 + 2.
     assert not stats.bimodal([0.0, 2.0, 3.0, 5.0, 8.0, 10.0])
+
+
+def test_a_gap_of_rounding_is_no_second_mode():
+    assert not stats.bimodal([0.2866, 0.28660001, 0.2866100, 0.28661001])
+
+
+def test_within_spread_is_the_pooled_standard_deviation_within_groups():
+    # Squares within the groups 0.5 + 0.5, over 4 values − 2 groups.
+    assert stats.within_spread([[0.0, 1.0], [4.0, 5.0]]) == pytest.approx(0.5**0.5)
+    assert stats.within_spread([[2.0, 2.0], [7.0]]) == 0.0
+    assert math.isnan(stats.within_spread([[1.0], [2.0]]))

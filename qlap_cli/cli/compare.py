@@ -30,6 +30,16 @@ from qlap_cli.errors import QlapError
 from qlap_cli.progress import SweepProgress
 from qlap_cli.terminal import inert
 
+AgainstOpt = Annotated[
+    str | None,
+    typer.Option(
+        "--against",
+        help="The reference rule of the pairwise table (a rule, or one 'rule (setting)' label): "
+        "every other rule's paired difference from it, its interval and verdict. "
+        "Default: the first rule.",
+    ),
+]
+
 
 @user_errors
 def compare_command(
@@ -150,6 +160,7 @@ def compare_command(
         ),
     ] = None,
     tune_by: TuneByOpt = "nmse",
+    against: AgainstOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Run every (scenario, method, human, setting, utterance, seed) episode; resume where a
@@ -178,6 +189,10 @@ def compare_command(
     if len(set(names)) != len(names):
         raise QlapError("two scenarios share a name; give each scenario file a distinct name")
     upds = assemble.method_list(methods)
+    if against is not None and against.partition(" (")[0] not in [u.name for u in upds]:
+        raise QlapError(
+            f"--against {against}: not one of --methods ({', '.join(u.name for u in upds)})"
+        )
     tune_metric = summary.tune_metric(tune_by)
     axes = [plan.parse_axis(text) for text in set_ or []]
     axes += [plan.parse_tune(text, [u.name for u in upds]) for text in tune or []]
@@ -240,7 +255,9 @@ def compare_command(
                 f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
                 f"{outcome.skipped} already done → {out_dir / RESULTS}"
             )
-            data = report.write_all(outcome.rows, out_dir, console, tune_by=tune_metric)
+            data = report.write_all(
+                outcome.rows, out_dir, console, tune_by=tune_metric, against=against
+            )
     except KeyboardInterrupt:
         typer.echo(
             f"interrupted: finished episodes are saved in {out_dir / RESULTS}; "
@@ -264,6 +281,7 @@ def report_command(
         str, typer.Argument(help="The --out directory of a sweep, or of run/session folders.")
     ],
     tune_by: TuneByOpt = "nmse",
+    against: AgainstOpt = None,
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Re-print a sweep's tables and redraw its figures from results.csv (finished or not);
@@ -285,11 +303,13 @@ def report_command(
     try:
         lock.acquire()
     except QlapError as err:  # a compare still writing there, or a folder we cannot write
-        data = report.write_all(rows, out_dir, console, files=False, tune_by=metric)
+        data = report.write_all(
+            rows, out_dir, console, files=False, tune_by=metric, against=against
+        )
         print_warning(f"{err}; the tables are printed, summary.json and figures not redrawn")
     else:
         try:
-            data = report.write_all(rows, out_dir, console, tune_by=metric)
+            data = report.write_all(rows, out_dir, console, tune_by=metric, against=against)
         finally:
             lock.release()
     if as_json:

@@ -16,6 +16,11 @@ FIGURES = (
     "utterances.png",
     "replay_regret_by_scenario.png",
 )
+#: What every error bar shows.
+INTERVAL = (
+    "bars: mean; whiskers: 95 % bootstrap CI of the mean over distinct outcomes "
+    "(copies counted once)"
+)
 #: Drawn when a sweep has more than one simulated person (``--human a,b``).
 ROBUSTNESS = "robustness.png"
 #: Inches; a grid of many scenarios and people folds its labels rather than growing wider.
@@ -58,15 +63,15 @@ def _grouped_bars(
     width = 0.8 / max(len(methods), 1)
     x = np.arange(len(groups))
     for i, method in enumerate(methods):
-        # Missing cells and measures (None) are gaps.
+        # Missing cells and measures (None) are gaps; a cell without an interval (one
+        # distinct outcome) has no bar.
         pairs = [cells.get((g, method)) or (None, None) for g in groups]
-        means = [np.nan if m is None else m for m, _ in pairs]
-        sems = [np.nan if e is None else e for _, e in pairs]
+        means = np.array([np.nan if m is None else m for m, _ in pairs], dtype=float)
         ax.bar(
             x + (i - (len(methods) - 1) / 2) * width,
             means,
             width,
-            yerr=sems,
+            yerr=_error_bars(means, [ci for _, ci in pairs]),
             capsize=3,
             label=_label(method),
         )
@@ -83,13 +88,31 @@ def _grouped_bars(
     ax.grid(axis="y", alpha=0.3)
 
 
-def _grouped(summary: dict[str, Any], group: str, metric: str, sem: str):
+def _error_bars(means: np.ndarray, intervals: list) -> np.ndarray:
+    """Matplotlib's asymmetric ``yerr`` (below, above) from each bar's interval; the
+    interval's centre (the mean of the distinct outcomes) may sit off the bar, so a bar
+    never gets a negative length."""
+    below, above = np.zeros(len(means)), np.zeros(len(means))
+    for i, (mean, ci) in enumerate(zip(means, intervals, strict=True)):
+        if ci is not None and np.isfinite(mean):
+            below[i], above[i] = max(mean - ci[0], 0.0), max(ci[1] - mean, 0.0)
+    return np.vstack([below, above])
+
+
+def _interval_key(metric: str) -> str:
+    return "ci" if metric == "nmse" else f"{metric}_ci"
+
+
+def _grouped(summary: dict[str, Any], group: str, metric: str):
     """The bar groups of a ``by_<group>`` table (one per value, × person when there are
-    several) and its cells keyed by (group name, method label)."""
+    several) and its cells keyed by (group name, method label): (mean, interval)."""
     rows = table_rows(summary, group)
     names = [with_human(g, h, summary) for g, h in rows]
     cells = {
-        (with_human(c[group], c.get("human", "expert"), summary), c["label"]): (c[metric], c[sem])
+        (with_human(c[group], c.get("human", "expert"), summary), c["label"]): (
+            c.get(metric),
+            c.get(_interval_key(metric)),
+        )
         for c in summary[f"by_{group}"]
     }
     return names, cells
@@ -102,7 +125,7 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
     plt = _pyplot()
     methods = summary["labels"]
     paths = []
-    scenarios, cells = _grouped(summary, "scenario", "nmse", "sem")
+    scenarios, cells = _grouped(summary, "scenario", "nmse")
     width = min(MAX_WIDTH, max(6, 1.6 * len(scenarios) + 2))
     left = summary["degraded"] + summary["failed"]
     note = (
@@ -113,11 +136,11 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
     )
 
     fig, ax = plt.subplots(figsize=(width, 4.2))
-    _grouped_bars(ax, scenarios, methods, cells, "NMSE by scenario (mean ± SEM across utterances)")
-    paths.append(_save(fig, out_dir / FIGURES[0], plt, note))
+    _grouped_bars(ax, scenarios, methods, cells, "NMSE by scenario")
+    paths.append(_save(fig, out_dir / FIGURES[0], plt, note, INTERVAL))
 
     people = summary.get("humans", ["expert"])
-    fig, ax = plt.subplots(figsize=(6 if len(people) == 1 else 8.5, 4.2))
+    fig, ax = plt.subplots(figsize=(6.5 if len(people) == 1 else 8.5, 4.4))
     # One colour per method; with several people, one line style per person.
     colours = {m: f"C{i % 10}" for i, m in enumerate(methods)}
     styles = {h: STYLES[i % len(STYLES)] for i, h in enumerate(people)}
@@ -127,46 +150,62 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
             continue
         k = np.array([c["after"] for c in curve])
         mean = np.array([c["nmse"] for c in curve])
-        sem = np.array([c["sem"] for c in curve])
+        bounds = [(c["nmse"], c["nmse"]) if c.get("ci") is None else c["ci"] for c in curve]
+        low, high = np.array(bounds, dtype=float).T
         human = entry.get("human", "expert")
         colour = colours.get(entry["label"])
         name = with_human(entry["label"], human, summary)
+        distinct = entry.get("distinct_episodes", entry["episodes"])
+        name += f" ({distinct} of {entry['episodes']} episodes distinct)"
         ax.plot(k, mean, marker="o", color=colour, linestyle=styles.get(human), label=_label(name))
-        ax.fill_between(k, mean - sem, mean + sem, alpha=0.2 / len(people), color=colour)
+        ax.fill_between(k, low, high, alpha=0.2 / len(people), color=colour)
     ax.set_xlabel("interventions so far")
     ax.set_ylabel("NMSE (sum form)")
-    ax.set_title("Convergence (mean ± SEM over all episodes)")
+    ax.set_title(
+        "Convergence: mean and 95 % bootstrap CI over distinct episodes\n"
+        "(rows that repeat another episode bit for bit are counted once)",
+        fontsize=10,
+    )
     ax.xaxis.get_major_locator().set_params(integer=True)
     ax.grid(alpha=0.3)
     if len(people) == 1:
-        ax.legend(title="method", fontsize=8)
+        ax.legend(title="method", fontsize=7)
     else:
         ax.legend(title="method · human", fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
     paths.append(_save(fig, out_dir / FIGURES[1], plt, note))
 
-    utterances, cells = _grouped(summary, "utterance", "nmse", "sem")
+    utterances, cells = _grouped(summary, "utterance", "nmse")
     fig, ax = plt.subplots(figsize=(min(MAX_WIDTH, max(7, 1.5 * len(utterances) + 2)), 4.6))
     _grouped_bars(
         ax,
         utterances,
         methods,
         cells,
-        "NMSE by utterance (mean ± SEM over scenarios and seeds)",
+        "NMSE by utterance, over scenarios and seeds",
     )
-    paths.append(_save(fig, out_dir / FIGURES[2], plt, note))
+    paths.append(_save(fig, out_dir / FIGURES[2], plt, note, INTERVAL))
 
-    fig, ax = plt.subplots(figsize=(width, 4.2))
-    _, cells = _grouped(summary, "scenario", "replay_regret", "replay_regret_sem")
-    _grouped_bars(
-        ax,
-        scenarios,
-        methods,
-        cells,
-        "Replay regret by scenario (mean ± SEM across utterances)",
-        "θ*-return lost in replay (lower is better)",
-    )
-    ax.axhline(0.0, color="black", linewidth=0.8)
-    paths.append(_save(fig, out_dir / FIGURES[3], plt, note))
+    fig, axes = plt.subplots(2, 1, figsize=(width, 7.6))
+    for ax, metric, title in zip(
+        axes,
+        ("replay_regret_direction", "replay_regret"),
+        (
+            "Replay regret of the learned direction, rescaled to ‖θ*‖",
+            "Raw replay regret: the weights as learned (depends on their scale)",
+        ),
+        strict=True,
+    ):
+        _, cells = _grouped(summary, "scenario", metric)
+        _grouped_bars(
+            ax,
+            scenarios,
+            methods,
+            cells,
+            title,
+            "θ*-return lost in replay (lower is better)",
+        )
+        ax.axhline(0.0, color="black", linewidth=0.8)
+    paths.append(_save(fig, out_dir / FIGURES[3], plt, note, INTERVAL))
     if len(summary.get("humans", [])) > 1:
         paths.append(_robustness(summary, out_dir / ROBUSTNESS, plt, note))
     return paths
@@ -177,40 +216,51 @@ def _robustness(summary: dict[str, Any], path: Path, plt, note: str) -> Path:
     gracefully when the person is not the paper's expert."""
     humans = summary["humans"]
     methods = summary["labels"]
-    spread = "SEM across scenarios" if len(summary["scenarios"]) > 1 else "SEM"
+    spread = (
+        "whiskers: 95 % bootstrap CI across scenarios"
+        if len(summary["scenarios"]) > 1
+        else INTERVAL
+    )
     fig, axes = plt.subplots(2, 1, figsize=(min(MAX_WIDTH, max(7, 1.3 * len(humans) + 3)), 7.6))
-    for ax, (metric, sem, title, ylabel) in zip(
+    for ax, (metric, title, ylabel) in zip(
         axes,
         (
-            ("nmse", "sem", "NMSE", "NMSE (sum form; lower is better)"),
+            ("nmse", "NMSE", "NMSE (sum form; lower is better)"),
             (
-                "replay_regret",
-                "replay_regret_sem",
-                "Replay regret",
+                "replay_regret_direction",
+                "Replay regret (direction at ‖θ*‖)",
                 "θ*-return lost in replay (lower is better)",
             ),
         ),
         strict=True,
     ):
-        cells = {(c["human"], c["label"]): (c[metric], c[sem]) for c in summary["by_human"]}
+        cells = {
+            (c["human"], c["label"]): (c.get(metric), c.get(_interval_key(metric)))
+            for c in summary["by_human"]
+        }
         _grouped_bars(
             ax,
             humans,
             methods,
             cells,
-            f"{title} by simulated person (mean over {', '.join(summary['scenarios'])}; "
-            f"± {spread})",
+            f"{title} by simulated person (mean over {', '.join(summary['scenarios'])}; {spread})",
             ylabel,
         )
         ax.set_xlabel("simulated person (--human)")
     axes[1].axhline(0.0, color="black", linewidth=0.8)
-    return _save(fig, path, plt, note)
+    return _save(fig, path, plt, note, spread)
 
 
-def _save(fig, path: Path, plt, note: str = "") -> Path:
-    fig.tight_layout(rect=(0, 0.04, 1, 1) if note else None)
+def _save(fig, path: Path, plt, note: str = "", caption: str = "") -> Path:
+    """Write ``fig``; ``caption`` (what the error bars show) and ``note`` (rows left out)
+    go under it."""
+    lines = int(bool(note)) + int(bool(caption))
+    fig.tight_layout(rect=(0, 0.035 * lines * 4.2 / fig.get_figheight(), 1, 1) if lines else None)
+    if caption:
+        fig.text(0.01, 0.005, caption, fontsize=7, color="#404040", ha="left", va="bottom")
     if note:
-        fig.text(0.01, 0.005, note, fontsize=7, color="#a05000", ha="left", va="bottom")
+        height = 0.03 * 4.2 / fig.get_figheight() if caption else 0.005
+        fig.text(0.01, height, note, fontsize=7, color="#a05000", ha="left", va="bottom")
     tmp = path.with_name(f".{path.name}.tmp.png")
     fig.savefig(tmp, dpi=120)
     plt.close(fig)

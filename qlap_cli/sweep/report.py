@@ -13,19 +13,35 @@ from qlap_cli.sweep import figures, summary
 from qlap_cli.sweep.results import RESULTS, read_results, result_columns
 
 
-def _cell(entry: dict[str, Any] | None, metric: str = "nmse", sem: str = "sem") -> str:
-    """``mean ± SEM`` of a cell's ok rows, then how many rows were left out of it."""
+def _cell(entry: dict[str, Any] | None, metric: str = "nmse") -> str:
+    """A cell's mean of its ok rows, its 95 % bootstrap interval, n (and how many outcomes
+    were distinct when copies made fewer), then how many rows were left out of it."""
     if entry is None:
         return "—"
     value = entry.get(metric)
-    digits = 4 if metric == "nmse" else 2
-    shown = (
-        f"{value:.{digits}f} ± {entry[sem]:.{digits}f}"
-        if entry["episodes"] and value is not None and math.isfinite(value)
-        else "—"
-    )
+    digits = 4 if metric == "nmse" else 1
+    head = "" if metric == "nmse" else f"{metric}_"
+    shown = "—"
+    if entry["episodes"] and value is not None and math.isfinite(value):
+        ci = entry.get(f"{head}ci")
+        shown = f"{value:.{digits}f}" + (
+            f" [{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]" if ci else " [no spread]"
+        )
+        n, distinct = entry.get(f"{head}n"), entry.get(f"{head}n_effective")
+        if n is not None:
+            shown += f"\nn {n}" + (f" ({distinct} distinct)" if distinct != n else "")
     left = [f"{entry[k]} {k}" for k in ("degraded", "failed") if entry.get(k)]
     return f"{shown} ({', '.join(left)})" if left else shown
+
+
+def _lines(text: str):
+    """A table cell of several lines (the safe console prints a newline in a string as
+    ``\\n``); each line is printed literally."""
+    from rich.text import Text
+
+    from qlap_cli.terminal import inert
+
+    return Text("\n".join(inert(line) for line in text.split("\n")))
 
 
 def left_out_line(data: dict[str, Any]) -> str | None:
@@ -43,17 +59,24 @@ def print_summary(data: dict[str, Any], console) -> None:
     from rich.table import Table
 
     labels = data["labels"]
-    for group, metric, sem, title in (
-        ("scenario", "nmse", "sem", "NMSE by scenario (mean ± SEM across utterances)"),
+    spread = "mean [95 % bootstrap CI over distinct outcomes], n rows"
+    for group, metric, title in (
+        ("scenario", "nmse", f"NMSE by scenario ({spread})"),
+        (
+            "scenario",
+            "replay_regret_direction",
+            "Replay regret by scenario: θ*-return lost by the final weights' direction, "
+            f"replayed at ‖θ*‖ without corrections ({spread})",
+        ),
         (
             "scenario",
             "replay_regret",
-            "replay_regret_sem",
-            "Replay regret by scenario: θ*-return lost by the final weights without "
-            "corrections (mean ± SEM across utterances)",
+            f"Raw replay regret by scenario: the final weights as learned ({spread})",
         ),
-        ("utterance", "nmse", "sem", "NMSE by utterance (mean ± SEM over scenarios and seeds)"),
+        ("utterance", "nmse", f"NMSE by utterance, over scenarios and seeds ({spread})"),
     ):
+        if not any(_has(c, metric) for c in data[f"by_{group}"]):
+            continue
         table = Table(title=title)
         table.add_column(group)
         for name in labels:
@@ -62,7 +85,7 @@ def print_summary(data: dict[str, Any], console) -> None:
         for name, human in summary.table_rows(data, group):
             table.add_row(
                 summary.with_human(name, human, data),
-                *(_cell(cells.get((name, human, m)), metric, sem) for m in labels),
+                *(_lines(_cell(cells.get((name, human, m)), metric)) for m in labels),
             )
         console.print(table)
     if len(data.get("humans", [])) > 1:
@@ -84,9 +107,62 @@ def print_summary(data: dict[str, Any], console) -> None:
     console.print(table)
     if data["tuned"]:
         _print_tuned(data, console)
+    print_pairwise(data, console)
+    for warning in data.get("warnings", []):
+        console.print(f"warning: {warning}", style="yellow", markup=False)
     line = left_out_line(data)
     if line:
         console.print(line, style="yellow")
+
+
+def _has(entry: dict[str, Any], metric: str) -> bool:
+    value = entry.get(metric)
+    return isinstance(value, int | float) and math.isfinite(value)
+
+
+#: How the pairwise table names each measure.
+MEASURES = {
+    "nmse": "NMSE",
+    "replay_regret_direction": "replay regret (direction at ‖θ*‖)",
+    "replay_regret": "raw replay regret",
+}
+
+
+def print_pairwise(data: dict[str, Any], console) -> None:
+    """Each rule against the reference, per scenario and over all of them, per measure."""
+    from rich.table import Table
+
+    pairs = data.get("pairwise") or {}
+    entries = pairs.get("entries", [])
+    several = len(data.get("humans", ["expert"])) > 1
+    for metric, name in MEASURES.items():
+        mine = [e for e in entries if e["metric"] == metric]
+        if not mine:
+            continue
+        digits = 4 if metric == "nmse" else 1
+        table = Table(
+            title=f"{name}: each rule − {' / '.join(pairs['reference'])} on matched units "
+            "(lower is better; 95 % bootstrap CI; p: sign test, Holm-adjusted)"
+        )
+        for column in ("scope", *(("human",) if several else ()), "rule", "reference"):
+            table.add_column(column, overflow="fold")
+        for column in ("diff", "95 % CI", "n (distinct)", "P(better)", "p adj.", "verdict"):
+            table.add_column(column, justify="right")
+        for e in mine:
+            ci = e["ci"]
+            table.add_row(
+                e["scope"],
+                *((e["human"],) if several else ()),
+                e["rule"],
+                e["reference"],
+                f"{e['diff']:+.{digits}f}",
+                "—" if ci is None else f"[{ci[0]:+.{digits}f}, {ci[1]:+.{digits}f}]",
+                f"{e['n']}" + (f" ({e['n_effective']})" if e["n_effective"] != e["n"] else ""),
+                f"{e['p_improve']:.2f}",
+                f"{e['p_adjusted']:.3g}",
+                e["verdict"],
+            )
+        console.print(table)
 
 
 def _print_robustness(data: dict[str, Any], console) -> None:
@@ -100,16 +176,19 @@ def _print_robustness(data: dict[str, Any], console) -> None:
         if len(data["scenarios"]) > 1
         else f"{data['scenarios'][0]}, as by scenario"
     )
-    for metric, sem, what in (
-        ("nmse", "sem", "NMSE"),
-        ("replay_regret", "replay_regret_sem", "Replay regret"),
+    for metric, what in (
+        ("nmse", "NMSE"),
+        ("replay_regret_direction", "Replay regret (direction at ‖θ*‖)"),
+        ("replay_regret", "Raw replay regret"),
     ):
-        table = Table(title=f"{what} by simulated person ({spread})")
+        if not any(_has(c, metric) for c in data["by_human"]):
+            continue
+        table = Table(title=f"{what} by simulated person ({spread}; 95 % bootstrap CI)")
         table.add_column("human")
         for name in labels:
             table.add_column(name, justify="right", overflow="fold")
         for human in data["humans"]:
-            table.add_row(human, *(_cell(cells.get((human, m)), metric, sem) for m in labels))
+            table.add_row(human, *(_lines(_cell(cells.get((human, m)), metric)) for m in labels))
         console.print(table)
 
 
@@ -130,8 +209,7 @@ def _print_tuned(data: dict[str, Any], console) -> None:
             row.append(
                 "—"
                 if c is None
-                else f"{_cell(c)} · {_cell(c, 'replay_regret', 'replay_regret_sem')}\n"
-                + (c["overrides"] or "defaults")
+                else f"{_cell(c)} · {_cell(c, 'replay_regret')}\n" + (c["overrides"] or "defaults")
             )
         table.add_row(summary.with_human(name, human, data), *row)
     console.print(table)
@@ -144,9 +222,11 @@ def write_all(
     *,
     files: bool = True,
     tune_by: str = "nmse",
+    against: str | None = None,
 ) -> dict[str, Any]:
-    """Summary JSON, the figures (unless not ``files``) and the terminal tables."""
-    data = summary.summarise(rows, tune_by)
+    """Summary JSON, the figures (unless not ``files``) and the terminal tables; the pairwise
+    table compares every rule with ``against`` (default: the first rule)."""
+    data = summary.summarise(rows, tune_by, against)
     if files:
         outputs.write_json(out_dir / "summary.json", data)
         if data["ok"]:

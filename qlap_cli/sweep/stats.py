@@ -197,10 +197,28 @@ def paired(
     )
 
 
+def within_spread(groups: Sequence[Sequence[float]]) -> float:
+    """The pooled standard deviation within ``groups`` (one group per utterance holding its
+    seeds' outcomes: how much the seeds move the outcome), √(Σ within-group squares /
+    (values − groups)); NaN when no group has two values."""
+    arrays = [np.asarray(g, dtype=float) for g in groups]
+    arrays = [a[np.isfinite(a)] for a in arrays]
+    arrays = [a for a in arrays if a.size]
+    dof = sum(a.size for a in arrays) - len(arrays)
+    if dof < 1:
+        return math.nan
+    return math.sqrt(sum(float(np.sum((a - a.mean()) ** 2)) for a in arrays) / dof)
+
+
+#: A gap narrower than this share of the largest magnitude is no second mode (seeds that move
+#: only the sixth decimal make clumps of rounding, not of behaviour).
+MATERIAL_GAP = 0.1
+
+
 def bimodal(values: Sequence[float]) -> bool:
     """Whether ``values`` fall into two separate clumps (the gap rule): sorted, their distinct
     values split at the widest gap into two groups of at least two each, and that gap is wider
-    than both groups' ranges together."""
+    than both groups' ranges together and than :data:`MATERIAL_GAP` of the largest |value|."""
     v = np.sort(distinct(values))
     if v.size < 4:
         return False
@@ -209,4 +227,8 @@ def bimodal(values: Sequence[float]) -> bool:
     low, high = v[:cut], v[cut:]
     if low.size < 2 or high.size < 2:
         return False
-    return bool(gaps[cut - 1] > (low[-1] - low[0]) + (high[-1] - high[0]))
+    gap = gaps[cut - 1]
+    return bool(
+        gap > (low[-1] - low[0]) + (high[-1] - high[0])
+        and gap > MATERIAL_GAP * np.max(np.abs(v))
+    )

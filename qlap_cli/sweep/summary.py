@@ -19,11 +19,20 @@ from typing import Any
 import numpy as np
 
 from qlap_cli.errors import QlapError
+from qlap_cli.sweep import stats
 
 #: What "the best setting" of a rule may minimise (``--tune-by``).
 TUNE_METRICS = ("nmse", "replay_regret")
 #: What a cell is keyed by besides its group: the rule and its setting.
 VARIANT = ("method", "overrides")
+#: The measures every table gives an interval for, each with whether lower is better; the
+#: replay of the weights' direction at ‖θ*‖ is the headline behaviour measure, the raw
+#: replay (whose value depends on how large the weights grew) is kept beside it.
+METRICS = {"nmse": True, "replay_regret_direction": True, "replay_regret": True}
+#: What the pairwise table calls the pooled scope.
+ALL_SCENARIOS = "all scenarios"
+#: What makes two matched units the same unit besides the rule's setting.
+UNIT = ("scenario", "human", "utterance", "seed")
 
 
 def tune_metric(name: str) -> str:
@@ -115,7 +124,9 @@ def by_scenario(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     for (scenario, human, method, overrides), mine in cells.items():
         nmse, sem = _across_utterances(mine, "nmse")
         regret, regret_sem = _across_utterances(mine, "replay_regret")
+        direction, direction_sem = _across_utterances(mine, "replay_regret_direction")
         flips = [r["sign_flips"] for r in mine if _finite(r.get("sign_flips"))]
+        copies = seed_copies(mine)
         out.append(
             {
                 "scenario": scenario,
@@ -123,33 +134,138 @@ def by_scenario(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 **_describe(method, overrides),
                 "nmse": nmse,
                 "sem": sem,
+                **_interval(mine, "nmse", ""),
+                "replay_regret_direction": direction,
+                "replay_regret_direction_sem": direction_sem,
+                **_interval(mine, "replay_regret_direction"),
                 "replay_regret": regret,
                 "replay_regret_sem": regret_sem,
+                **_interval(mine, "replay_regret"),
                 "sign_flips": float(np.mean(flips)) if flips else math.nan,
                 "utterances": len({r["utterance"] for r in mine}),
                 "episodes": len(mine),
+                "seed_copies": copies,
+                "seed_spread": _seed_spread(mine, "nmse"),
+                "bimodal": [m for m in METRICS if bimodal_across_seeds(mine, m)],
                 **left.get((scenario, human, method, overrides), {"degraded": 0, "failed": 0}),
             }
         )
     return out
 
 
+def _measure(row: dict[str, Any], metric: str) -> float:
+    value = row.get(metric)
+    return float(value) if _finite(value) else math.nan
+
+
+def _values(rows: Iterable[dict[str, Any]], metric: str) -> list[float]:
+    return [float(r[metric]) for r in rows if _finite(r.get(metric))]
+
+
+def _interval(rows: Sequence[dict[str, Any]], metric: str, prefix: str | None = None) -> dict:
+    """A cell's ``ci`` (95 % bootstrap interval of the mean over its distinct outcomes),
+    ``n`` (rows with the measure) and ``n_effective`` (distinct outcomes), keyed
+    ``<metric>_ci`` and so on unless ``prefix`` is given ("" for NMSE's plain names)."""
+    values = _values(rows, metric)
+    ci = stats.bootstrap_ci(values)
+    head = f"{metric}_" if prefix is None else prefix
+    return {
+        f"{head}ci": None if ci is None else list(ci),
+        f"{head}n": len(values),
+        f"{head}n_effective": stats.effective_n(values),
+    }
+
+
+def _outcome(row: dict[str, Any]) -> tuple:
+    """What an episode ended with: its learned weights (its NMSE in files without them)."""
+    weights = tuple(v for k, v in sorted(row.items()) if k.startswith("w_"))
+    return weights or (row.get("nmse"),)
+
+
+def seed_copies(rows: Sequence[dict[str, Any]]) -> int:
+    """How many of a cell's rows end bit for bit as a row of another seed with the same
+    utterance did: those seeds replayed one episode, so they are copies, not replicates."""
+    seen: dict[tuple, set] = defaultdict(set)
+    copies = 0
+    for r in rows:
+        key = (r["utterance"], _outcome(r))
+        if seen[key] and r["seed"] not in seen[key]:
+            copies += 1
+        seen[key].add(r["seed"])
+    return copies
+
+
+def _seed_spread(rows: Sequence[dict[str, Any]], metric: str) -> float:
+    """How much the seeds move a cell's ``metric``: the pooled standard deviation across
+    seeds within each utterance (NaN with one seed)."""
+    per_utt: dict[str, list[float]] = defaultdict(list)
+    for r in rows:
+        if _finite(r.get(metric)):
+            per_utt[r["utterance"]].append(float(r[metric]))
+    return stats.within_spread(list(per_utt.values()))
+
+
+#: Seeds that move a cell's NMSE by less than this share of its mean are near-copies.
+NEAR_COPIES = 1e-3
+
+
+def bimodal_across_seeds(rows: Sequence[dict[str, Any]], metric: str) -> bool:
+    """Whether, for any utterance, the cell's outcomes across seeds fall in two clumps
+    (:func:`~qlap_cli.sweep.stats.bimodal`)."""
+    per_utt: dict[str, list[float]] = defaultdict(list)
+    for r in rows:
+        if _finite(r.get(metric)):
+            per_utt[r["utterance"]].append(float(r[metric]))
+    return any(stats.bimodal(v) for v in per_utt.values())
+
+
+def cell_warnings(cells: Sequence[dict[str, Any]]) -> list[str]:
+    """One line per cell whose seeds are copies or whose outcome is bimodal across seeds."""
+    out = []
+    for c in cells:
+        name = f"{c['scenario']} · {c['label']}" + (
+            "" if c["human"] == "expert" else f" · {c['human']}"
+        )
+        if c["seed_copies"]:
+            out.append(
+                f"{name}: {c['seed_copies']} of {c['episodes']} rows repeat another seed's "
+                f"episode bit for bit (effective n {c['n_effective']}): its seeds are copies, "
+                "not replicates"
+            )
+        elif _finite(c.get("seed_spread")) and c["seed_spread"] < NEAR_COPIES * abs(c["nmse"]):
+            out.append(
+                f"{name}: its seeds move NMSE by {c['seed_spread']:.2g} (standard deviation "
+                f"within an utterance, under {100 * NEAR_COPIES:g} % of its mean): they are "
+                "near-copies, not replicates, so its intervals are too narrow"
+            )
+        if c["bimodal"]:
+            out.append(
+                f"{name}: {', '.join(c['bimodal'])} bimodal across seeds (two clumps apart): "
+                "its mean describes neither"
+            )
+    return out
+
+
 def by_human(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """The robustness table from :func:`by_scenario`'s cells: NMSE and replay regret per
-    (human, method, setting), the mean over scenarios of each scenario's value ± SEM across
-    scenarios (with one scenario, that scenario's own mean ± SEM)."""
+    """The robustness table from :func:`by_scenario`'s cells: NMSE and replay regrets per
+    (human, method, setting), the mean over scenarios of each scenario's value ± SEM and a
+    bootstrap interval across scenarios (with one scenario, that scenario's own)."""
     groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
     for c in cells:
         groups[(c["human"], c["method"], c["overrides"])].append(c)
     out = []
     for (human, method, overrides), mine in groups.items():
         entry = {"human": human, **_describe(method, overrides), "scenarios": len(mine)}
-        for metric, sem in (("nmse", "sem"), ("replay_regret", "replay_regret_sem")):
-            values = [c[metric] for c in mine if _finite(c[metric])]
+        for metric in METRICS:
+            sem, head = _sem_key(metric), "" if metric == "nmse" else f"{metric}_"
+            values = [c[metric] for c in mine if _finite(c.get(metric))]
             if len(mine) == 1:
-                entry[metric], entry[sem] = mine[0][metric], mine[0][sem]
+                entry[metric], entry[sem] = mine[0].get(metric, math.nan), mine[0].get(sem)
+                entry[f"{head}ci"] = mine[0].get(f"{head}ci")
             else:
                 entry[metric], entry[sem] = mean_sem(values)
+                ci = stats.bootstrap_ci(values)
+                entry[f"{head}ci"] = None if ci is None else list(ci)
         entry["episodes"] = sum(c["episodes"] for c in mine)
         entry["degraded"] = sum(c["degraded"] for c in mine)
         entry["failed"] = sum(c["failed"] for c in mine)
@@ -161,13 +277,13 @@ def by_utterance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
     """NMSE per (utterance, human, method, setting), mean ± SEM over scenarios and seeds."""
     rows = _with_overrides(rows)
     keys = ("utterance", "human", *VARIANT)
-    cells: dict[tuple, list[float]] = {k: [] for k in _order_keys(rows, *keys)}
+    cells: dict[tuple, list[dict[str, Any]]] = {k: [] for k in _order_keys(rows, *keys)}
     for r in _ok(rows):
-        cells[tuple(r[k] for k in keys)].append(r["nmse"])
+        cells[tuple(r[k] for k in keys)].append(r)
     left = _left_out(rows, *keys)
     out = []
-    for (utterance, human, method, overrides), values in cells.items():
-        mean, sem = mean_sem(values)
+    for (utterance, human, method, overrides), mine in cells.items():
+        mean, sem = mean_sem(_values(mine, "nmse"))
         out.append(
             {
                 "utterance": utterance,
@@ -175,7 +291,8 @@ def by_utterance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 **_describe(method, overrides),
                 "nmse": mean,
                 "sem": sem,
-                "episodes": len(values),
+                **_interval(mine, "nmse", ""),
+                "episodes": len(mine),
                 **left.get((utterance, human, method, overrides), {"degraded": 0, "failed": 0}),
             }
         )
@@ -183,26 +300,56 @@ def by_utterance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
 
 
 def convergence(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
-    """Mean ± SEM NMSE after each intervention, per human, method and setting (the paper's
-    Fig. 3b)."""
+    """NMSE after each intervention, per human, method and setting (the paper's Fig. 3b): mean,
+    SEM and bootstrap interval over the distinct episodes (copies counted once, see
+    :func:`_distinct_curves`)."""
     out = []
     ok = _ok(_with_overrides(rows))
     for human, method, overrides in _order_keys(ok, "human", *VARIANT):
         mine = [
             r for r in ok if (r["human"], r["method"], r["overrides"]) == (human, method, overrides)
         ]
+        distinct = _distinct_curves(mine)
         k = 1
         curve = []
         while any(_finite(r.get(f"nmse_after_{k}")) for r in mine):
-            mean, sem = mean_sem(
-                [r[f"nmse_after_{k}"] for r in mine if _finite(r.get(f"nmse_after_{k}"))]
+            values = _values(distinct, f"nmse_after_{k}")
+            mean, sem = mean_sem(values)
+            ci = stats.bootstrap_ci(values)
+            curve.append(
+                {
+                    "after": k,
+                    "nmse": mean,
+                    "sem": sem,
+                    "ci": None if ci is None else list(ci),
+                    "n": len(values),
+                }
             )
-            curve.append({"after": k, "nmse": mean, "sem": sem})
             k += 1
         out.append(
-            {"human": human, **_describe(method, overrides), "curve": curve, "episodes": len(mine)}
+            {
+                "human": human,
+                **_describe(method, overrides),
+                "curve": curve,
+                "episodes": len(mine),
+                "distinct_episodes": len(distinct),
+            }
         )
     return out
+
+
+def _distinct_curves(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+    """One row per distinct learning curve: a row whose NMSE after every update repeats
+    another's bit for bit (the same episode reported under another utterance, or a seed
+    that changed nothing) is left out, so copies do not shrink the spread."""
+    seen: dict[tuple, dict[str, Any]] = {}
+    for r in rows:
+        k, key = 1, [r.get("scenario")]
+        while f"nmse_after_{k}" in r:
+            key.append(r[f"nmse_after_{k}"])
+            k += 1
+        seen.setdefault((*key, r.get("nmse")), r)
+    return list(seen.values())
 
 
 def best_settings(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
@@ -270,6 +417,109 @@ def tuned(
     ]
 
 
+def _sem_key(metric: str) -> str:
+    return "sem" if metric == "nmse" else f"{metric}_sem"
+
+
+def _override_items(overrides: str) -> list[tuple[str, str]]:
+    return [
+        (item.partition("=")[0], item) for item in overrides.split("; ") if item.partition("=")[1]
+    ]
+
+
+def _shared_keys(rows: Sequence[dict[str, Any]]) -> set[str]:
+    """The override keys every rule ran with (a ``--set`` axis, not one rule's ``--tune``)."""
+    per_method: dict[str, set[str]] = defaultdict(set)
+    for r in rows:
+        per_method[r["method"]].update(k for k, _ in _override_items(r["overrides"]))
+    return set.intersection(*per_method.values()) if per_method else set()
+
+
+def reference_labels(data_labels: Sequence[str], rows: Sequence[dict[str, Any]], against: str):
+    """The labels ``--against`` names: a rule's every setting, or one ``rule (setting)``."""
+    if against in data_labels:
+        return [against]
+    mine = _order(label(r["method"], r["overrides"]) for r in rows if r["method"] == against)
+    if not mine:
+        raise QlapError(
+            f"--against {against}: not a rule of this sweep; choose one of "
+            f"{', '.join(_order([*(r['method'] for r in rows), *data_labels]))}"
+        )
+    return mine
+
+
+def pairwise(rows: Sequence[dict[str, Any]], against: str | None = None) -> dict[str, Any]:
+    """Every other rule against the reference (``against``, default the sweep's first rule),
+    per scenario and person and over all scenarios, for each measure the rows have: the
+    paired difference over matched units (same scenario, person, utterance, seed and shared
+    setting), its interval, probability of improvement, sign-test p, Holm-adjusted p across
+    every entry of that measure, and the verdict (lower is better for every measure)."""
+    ok = _ok(_with_overrides(rows))
+    if not ok:
+        return {"against": against, "reference": [], "entries": []}
+    labels = _order(label(r["method"], r["overrides"]) for r in ok)
+    against = against or ok[0]["method"]
+    refs = reference_labels(labels, ok, against)
+    shared = _shared_keys(ok)
+
+    def unit(r: dict[str, Any]) -> tuple:
+        setting = "; ".join(item for k, item in _override_items(r["overrides"]) if k in shared)
+        return (*(str(r[k]) for k in UNIT), setting)
+
+    by_label: dict[str, dict[tuple, dict[str, Any]]] = defaultdict(dict)
+    for r in ok:
+        by_label[label(r["method"], r["overrides"])][unit(r)] = r
+    scenarios = _order(r["scenario"] for r in ok)
+    humans = _order(r["human"] for r in ok)
+    metrics = [m for m in METRICS if any(_finite(r.get(m)) for r in ok)]
+    entries = []
+    for metric in metrics:
+        family = []
+        for human in humans:
+            scopes = [(s, [s]) for s in scenarios]
+            if len(scenarios) > 1:
+                scopes.append((ALL_SCENARIOS, scenarios))
+            for scope, members in scopes:
+                for ref in refs:
+                    for rule in labels:
+                        if rule in refs:
+                            continue
+                        matched = [
+                            (by_label[rule][u], r)
+                            for u, r in by_label[ref].items()
+                            if u in by_label[rule] and u[0] in members and u[1] == human
+                        ]
+                        result = stats.paired(
+                            [_measure(a, metric) for a, _ in matched],
+                            [_measure(b, metric) for _, b in matched],
+                            lower_is_better=METRICS[metric],
+                        )
+                        if result.n == 0:
+                            continue
+                        family.append(
+                            {
+                                "scope": scope,
+                                "human": human,
+                                "metric": metric,
+                                "rule": rule,
+                                "reference": ref,
+                                **result.as_dict(),
+                            }
+                        )
+        for entry, adjusted in zip(family, stats.holm([e["p_value"] for e in family]), strict=True):
+            entry["p_adjusted"] = adjusted
+        entries += family
+    return {
+        "against": against,
+        "reference": refs,
+        "lower_is_better": {m: METRICS[m] for m in metrics},
+        "units": "matched on scenario, human, utterance, seed and shared setting; "
+        "a pair repeating another exactly counts once",
+        "correction": "Holm across every entry of a metric",
+        "entries": entries,
+    }
+
+
 def with_human(name: str, human: str, data: dict[str, Any]) -> str:
     """A row's name, with its simulated person unless every row had the paper's expert."""
     return name if data.get("humans", ["expert"]) == ["expert"] else f"{name} · {human}"
@@ -282,13 +532,17 @@ def table_rows(data: dict[str, Any], group: str) -> list[tuple[str, str]]:
     return [(g, h) for g in data[f"{group}s"] for h in humans if (g, h) in present]
 
 
-def summarise(rows: Sequence[dict[str, Any]], tune_by: str = "nmse") -> dict[str, Any]:
-    """Counts and tables of ``rows``; NaN stands for a mean with no ok row (null in JSON)."""
+def summarise(
+    rows: Sequence[dict[str, Any]], tune_by: str = "nmse", against: str | None = None
+) -> dict[str, Any]:
+    """Counts and tables of ``rows``; NaN stands for a mean with no ok row (null in JSON).
+    ``against`` is the pairwise table's reference rule (default: the first rule)."""
     rows = _with_overrides(rows)
     left = _left_out(rows)
     counts = left.get((), {"degraded": 0, "failed": 0})
     cells = by_scenario(rows)
     best = best_settings(cells)
+    pairs = pairwise(rows, against)
     return {
         "episodes": len(rows),
         "ok": len(rows) - counts["degraded"] - counts["failed"],
@@ -307,4 +561,6 @@ def summarise(rows: Sequence[dict[str, Any]], tune_by: str = "nmse") -> dict[str
         "best": best,
         "tune_by": tune_by,
         "tuned": tuned(cells, best, tune_by),
+        "pairwise": pairs,
+        "warnings": cell_warnings(cells),
     }

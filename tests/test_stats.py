@@ -116,3 +116,61 @@ def test_within_spread_is_the_pooled_standard_deviation_within_groups():
     assert stats.within_spread([[0.0, 1.0], [4.0, 5.0]]) == pytest.approx(0.5**0.5)
     assert stats.within_spread([[2.0, 2.0], [7.0]]) == 0.0
     assert math.isnan(stats.within_spread([[1.0], [2.0]]))
+
+
+def rows_of(method, overrides, values, scenario="C", utterances=("a", "b", "c")):
+    return [
+        {
+            "scenario": scenario,
+            "method": method,
+            "overrides": overrides,
+            "human": "expert",
+            "utterance": u,
+            "seed": seed,
+            "status": "ok",
+            "nmse": values[i][j],
+        }
+        for i, u in enumerate(utterances)
+        for j, seed in enumerate((1, 2))
+    ]
+
+
+def test_pairwise_matches_a_shared_setting_and_compares_each_tuned_rate():
+    from qlap_cli.sweep import summary
+
+    slow = [[0.5, 0.6], [0.5, 0.6], [0.5, 0.6]]
+    fast = [[0.2, 0.3], [0.2, 0.3], [0.2, 0.3]]
+    ours = [[0.3, 0.35], [0.25, 0.3], [0.4, 0.45]]
+    tuned = [
+        *rows_of("phri", "learning.lr.phri=0.5", slow),
+        *rows_of("phri", "learning.lr.phri=4", fast),
+        *rows_of("quicklap", "", ours),
+    ]
+    table = summary.pairwise(tuned)
+    assert table["reference"] == ["phri (learning.lr.phri=0.5)", "phri (learning.lr.phri=4)"]
+    nmse = {e["reference"]: e for e in table["entries"] if e["metric"] == "nmse"}
+    assert set(nmse) == set(table["reference"])
+    assert nmse["phri (learning.lr.phri=0.5)"]["diff"] == pytest.approx(2.05 / 6 - 0.55)
+    assert nmse["phri (learning.lr.phri=0.5)"]["verdict"] == "better"
+    assert nmse["phri (learning.lr.phri=4)"]["diff"] == pytest.approx(2.05 / 6 - 0.25)
+    assert nmse["phri (learning.lr.phri=4)"]["verdict"] == "worse"
+    # Sign tests: 6 wins of 6; 5 losses of 5 (one tie, 0.3 = 0.3, dropped). Holm over the
+    # two: the smaller p times 2 = 0.0625, the larger times 1 = 0.0625.
+    assert nmse["phri (learning.lr.phri=0.5)"]["p_value"] == pytest.approx(0.03125)
+    assert nmse["phri (learning.lr.phri=4)"]["p_value"] == pytest.approx(0.0625)
+    assert nmse["phri (learning.lr.phri=4)"]["p_improve"] == pytest.approx(0.5 / 6)
+    assert [e["p_adjusted"] for e in nmse.values()] == pytest.approx([0.0625, 0.0625])
+    # A --set axis every rule ran: a rule at k=1 is matched with the reference at k=1 only.
+    shared = [
+        *rows_of("phri", "learning.k=1", slow),
+        *rows_of("phri", "learning.k=2", fast),
+        *rows_of("quicklap", "learning.k=1", ours),
+        *rows_of("quicklap", "learning.k=2", ours),
+    ]
+    entries = [e for e in summary.pairwise(shared)["entries"] if e["metric"] == "nmse"]
+    assert {(e["rule"], e["reference"]) for e in entries} == {
+        ("quicklap (learning.k=1)", "phri (learning.k=1)"),
+        ("quicklap (learning.k=2)", "phri (learning.k=2)"),
+    }
+    with pytest.raises(Exception, match="--against masked: not a rule of this sweep"):
+        summary.pairwise(shared, "masked")

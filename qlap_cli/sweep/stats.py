@@ -229,6 +229,5 @@ def bimodal(values: Sequence[float]) -> bool:
         return False
     gap = gaps[cut - 1]
     return bool(
-        gap > (low[-1] - low[0]) + (high[-1] - high[0])
-        and gap > MATERIAL_GAP * np.max(np.abs(v))
+        gap > (low[-1] - low[0]) + (high[-1] - high[0]) and gap > MATERIAL_GAP * np.max(np.abs(v))
     )

@@ -11,6 +11,7 @@ the method.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
@@ -448,71 +449,91 @@ def reference_labels(data_labels: Sequence[str], rows: Sequence[dict[str, Any]],
     return mine
 
 
+#: Rows keyed by label, then by matched unit (see :func:`matched_units`).
+Units = dict[str, dict[tuple, dict[str, Any]]]
+
+
+def matched_units(rows: Sequence[dict[str, Any]]) -> Units:
+    """The ok rows of each label, keyed by their unit: (scenario, human, utterance, seed, the
+    part of the setting every rule shares), so two labels' rows on the same unit match."""
+    ok = _ok(_with_overrides(rows))
+    shared = _shared_keys(ok)
+    out: Units = defaultdict(dict)
+    for r in ok:
+        setting = "; ".join(item for k, item in _override_items(r["overrides"]) if k in shared)
+        out[label(r["method"], r["overrides"])][(*(str(r[k]) for k in UNIT), setting)] = r
+    return out
+
+
+def compare_labels(
+    units: Units,
+    rule: str,
+    reference: str,
+    metric: str,
+    scenarios: Sequence[str] | None = None,
+    human: str | None = None,
+) -> stats.Paired:
+    """``rule`` against ``reference`` on ``metric`` over their matched units, within
+    ``scenarios`` and ``human`` when given (see :func:`~qlap_cli.sweep.stats.paired`)."""
+    matched = [
+        (units[rule][u], r)
+        for u, r in units.get(reference, {}).items()
+        if u in units.get(rule, {})
+        and (scenarios is None or u[0] in scenarios)
+        and (human is None or u[1] == human)
+    ]
+    return stats.paired(
+        [_measure(a, metric) for a, _ in matched],
+        [_measure(b, metric) for _, b in matched],
+        lower_is_better=METRICS.get(metric, True),
+    )
+
+
 def pairwise(rows: Sequence[dict[str, Any]], against: str | None = None) -> dict[str, Any]:
     """Every other rule against the reference (``against``, default the sweep's first rule),
     per scenario and person and over all scenarios, for each measure the rows have: the
-    paired difference over matched units (same scenario, person, utterance, seed and shared
-    setting), its interval, probability of improvement, sign-test p, Holm-adjusted p across
-    every entry of that measure, and the verdict (lower is better for every measure)."""
+    paired difference over matched units (:func:`matched_units`), its interval, probability
+    of improvement, sign-test p, Holm-adjusted p across every entry of that measure, and the
+    verdict (lower is better for every measure)."""
     ok = _ok(_with_overrides(rows))
     if not ok:
         return {"against": against, "reference": [], "entries": []}
     labels = _order(label(r["method"], r["overrides"]) for r in ok)
     against = against or ok[0]["method"]
     refs = reference_labels(labels, ok, against)
-    shared = _shared_keys(ok)
-
-    def unit(r: dict[str, Any]) -> tuple:
-        setting = "; ".join(item for k, item in _override_items(r["overrides"]) if k in shared)
-        return (*(str(r[k]) for k in UNIT), setting)
-
-    by_label: dict[str, dict[tuple, dict[str, Any]]] = defaultdict(dict)
-    for r in ok:
-        by_label[label(r["method"], r["overrides"])][unit(r)] = r
+    units = matched_units(ok)
     scenarios = _order(r["scenario"] for r in ok)
     humans = _order(r["human"] for r in ok)
-    metrics = [m for m in METRICS if any(_finite(r.get(m)) for r in ok)]
+    scopes = [(s, [s]) for s in scenarios]
+    if len(scenarios) > 1:
+        scopes.append((ALL_SCENARIOS, scenarios))
     entries = []
-    for metric in metrics:
+    for metric in (m for m in METRICS if any(_finite(r.get(m)) for r in ok)):
         family = []
-        for human in humans:
-            scopes = [(s, [s]) for s in scenarios]
-            if len(scenarios) > 1:
-                scopes.append((ALL_SCENARIOS, scenarios))
-            for scope, members in scopes:
-                for ref in refs:
-                    for rule in labels:
-                        if rule in refs:
-                            continue
-                        matched = [
-                            (by_label[rule][u], r)
-                            for u, r in by_label[ref].items()
-                            if u in by_label[rule] and u[0] in members and u[1] == human
-                        ]
-                        result = stats.paired(
-                            [_measure(a, metric) for a, _ in matched],
-                            [_measure(b, metric) for _, b in matched],
-                            lower_is_better=METRICS[metric],
-                        )
-                        if result.n == 0:
-                            continue
-                        family.append(
-                            {
-                                "scope": scope,
-                                "human": human,
-                                "metric": metric,
-                                "rule": rule,
-                                "reference": ref,
-                                **result.as_dict(),
-                            }
-                        )
+        for human, (scope, members), ref, rule in itertools.product(
+            humans, scopes, refs, [x for x in labels if x not in refs]
+        ):
+            result = compare_labels(units, rule, ref, metric, members, human)
+            if result.n:
+                family.append(
+                    {
+                        "scope": scope,
+                        "human": human,
+                        "metric": metric,
+                        "rule": rule,
+                        "reference": ref,
+                        **result.as_dict(),
+                    }
+                )
         for entry, adjusted in zip(family, stats.holm([e["p_value"] for e in family]), strict=True):
             entry["p_adjusted"] = adjusted
         entries += family
     return {
         "against": against,
         "reference": refs,
-        "lower_is_better": {m: METRICS[m] for m in metrics},
+        "lower_is_better": {
+            m: METRICS[m] for m in METRICS if any(e["metric"] == m for e in entries)
+        },
         "units": "matched on scenario, human, utterance, seed and shared setting; "
         "a pair repeating another exactly counts once",
         "correction": "Holm across every entry of a metric",

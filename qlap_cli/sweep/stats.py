@@ -28,8 +28,11 @@ import numpy as np
 
 #: Two-sided coverage of every interval.
 CONFIDENCE = 0.95
-#: Bootstrap resamples (scipy's default), drawn from a generator seeded with :data:`SEED`.
-RESAMPLES = 9999
+#: Bootstrap resamples, drawn from a generator seeded with :data:`SEED`: half scipy's default
+#: of 9999, since a sweep's summary draws hundreds of intervals (the README's driving grid
+#: about 600); across generator seeds the BCa endpoints then move by 1–2 % of the interval's
+#: width, about as much as at 9999.
+RESAMPLES = 4999
 SEED = 20260101
 #: Resamples held in memory at once: bounds memory at BATCH × units floats for big grids.
 BATCH = 500

@@ -209,7 +209,9 @@ def _print_tuned(data: dict[str, Any], console) -> None:
             row.append(
                 "—"
                 if c is None
-                else f"{_cell(c)} · {_cell(c, 'replay_regret')}\n" + (c["overrides"] or "defaults")
+                else _lines(
+                    f"{_cell(c)}\n{_cell(c, 'replay_regret')}\n{c['overrides'] or 'defaults'}"
+                )
             )
         table.add_row(summary.with_human(name, human, data), *row)
     console.print(table)

@@ -97,7 +97,8 @@ def per_episode(rows: list[dict], metric: str) -> dict[tuple, float]:
         value = r.get(metric)
         if r.get("status") == "ok" and isinstance(value, int | float) and np.isfinite(value):
             groups[(r["human"], r["method"], r["scenario"], r["seed"])].append(float(value))
-    return {k: float(np.mean(v)) for k, v in groups.items()}
+    # The exact mean: an episode reported under six utterances averages to itself.
+    return {k: summary.mean_sem(v)[0] for k, v in groups.items()}
 
 
 def _change(
@@ -158,12 +159,14 @@ def _name(label: str) -> str:
 def _verdict(claim: Claim) -> str:
     r = claim.result
     if r.verdict == stats.UNDETERMINED:
-        if r.diff == 0.0:
+        if r.diff == 0.0 and r.p_value == 1.0 and r.p_improve == 0.5:
             return "no difference: identical on every matched unit"
-        return (
-            f"undetermined: all {r.n_effective} distinct units gave the same difference, "
-            "so there is no spread to judge it by"
-        )
+        if r.n_effective < stats.MIN_UNITS:
+            return (
+                f"undetermined: {r.n_effective} distinct unit{'' if r.n_effective == 1 else 's'}, "
+                f"fewer than the {stats.MIN_UNITS} an interval needs"
+            )
+        return "undetermined: every matched unit gave the same difference"
     if r.verdict == stats.NOISE:
         return "within noise"
     better = r.verdict == stats.BETTER
@@ -195,9 +198,12 @@ def sentence(claim: Claim) -> str:
         "no interval" if r.ci is None else f"95 % CI [{r.ci[0]:+.{digits}f}, {r.ci[1]:+.{digits}f}]"
     )
     n = f"n {r.n}" + (f", {r.n_effective} distinct" if r.n_effective != r.n else "")
+    verdict = f"**{_verdict(claim)}**"
+    if r.verdict in (stats.BETTER, stats.WORSE) and not claim.p_adjusted < 0.05:
+        verdict += " (its interval excludes 0, but not significant after Holm)"
     return (
         f"- {head}: {r.diff:+.{digits}f} ({ci}; {n}; {better} {r.p_improve:.2f}; "
-        f"Holm p {claim.p_adjusted:.2g}): **{_verdict(claim)}**."
+        f"Holm p {claim.p_adjusted:.2g}): {verdict}."
     )
 
 

@@ -53,6 +53,7 @@ def test_bootstrap_ci_is_scipys_bca_over_distinct_values():
     # Copies change nothing: five identical seeds are one outcome.
     assert stats.bootstrap_ci(values * 5) == ci
     assert stats.bootstrap_ci([0.5] * 30) is None
+    assert stats.bootstrap_ci(values[:5]) is None  # fewer than six distinct outcomes
     # Rebuilt from the same rows, the same interval to the last digit.
     assert stats.bootstrap_ci(values) == ci
 
@@ -77,12 +78,16 @@ def test_paired_on_a_known_set():
 
 
 def test_paired_verdicts_within_noise_and_undetermined():
-    mixed = stats.paired([1.0, 2.0, 3.0, 4.0], [2.0, 1.0, 4.0, 3.0])
+    mixed = stats.paired([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [2.0, 1.0, 4.0, 3.0, 6.0, 5.0])
     assert mixed.diff == 0.0 and mixed.verdict == "within noise"
     assert mixed.p_value == 1.0 and mixed.p_improve == 0.5
     # Every unit gave the same difference: no spread to judge noise by.
-    same = stats.paired([1.0, 1.0, 1.0], [2.0, 2.0, 2.0])
-    assert (same.n, same.n_effective, same.ci, same.verdict) == (3, 1, None, "undetermined")
+    same = stats.paired([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [2.0, 3.0, 4.0, 5.0, 6.0, 7.0])
+    assert (same.n, same.n_effective, same.ci, same.verdict) == (6, 6, None, "undetermined")
+    # Five units, all won: no interval from so few (the sign test's p cannot go below 0.0625).
+    few = stats.paired([1.0, 2.0, 3.0, 4.0, 5.0], [2.0, 2.5, 3.5, 5.0, 7.0])
+    assert (few.ci, few.verdict, few.p_improve) == (None, "undetermined", 1.0)
+    assert few.p_value == pytest.approx(0.0625)
     empty = stats.paired([math.nan], [1.0])
     assert empty.n == 0 and empty.verdict == "undetermined"
     with pytest.raises(ValueError, match="2 rule values against 1"):
@@ -90,8 +95,8 @@ def test_paired_verdicts_within_noise_and_undetermined():
 
 
 def test_higher_is_better_metrics_flip_the_verdict_not_the_difference():
-    reference = [1.0, 1.1, 0.9, 1.2, 1.0]
-    rule = [2.0, 2.3, 1.8, 2.1, 2.2]
+    reference = [1.0, 1.1, 0.9, 1.2, 1.0, 1.05]
+    rule = [2.0, 2.3, 1.8, 2.1, 2.2, 2.15]
     result = stats.paired(rule, reference, lower_is_better=False)
     assert result.diff > 0 and result.verdict == "better" and result.p_improve == 1.0
 

@@ -37,6 +37,11 @@ SEED = 20260101
 #: Resamples held in memory at once: bounds memory at BATCH × units floats for big grids.
 BATCH = 500
 
+#: The fewest distinct units an interval is drawn from. Below six, even a clean sweep of wins
+#: cannot reach p < 0.05 on the two-sided sign test (2 · 2⁻⁵ = 0.0625), and a bootstrap of so
+#: few values covers far less than it claims.
+MIN_UNITS = 6
+
 BETTER, WORSE, NOISE, UNDETERMINED = "better", "worse", "within noise", "undetermined"
 
 
@@ -54,7 +59,7 @@ def effective_n(values: Sequence[float]) -> int:
 
 def bootstrap_ci(values: Sequence[float]) -> tuple[float, float] | None:
     """The 95 % BCa bootstrap interval of the mean of ``values`` (copies counted once), or
-    ``None`` with fewer than two distinct values (no spread to judge by).
+    ``None`` with fewer than :data:`MIN_UNITS` distinct values.
 
     Where BCa is undefined (its acceleration divides by zero on some two-valued samples) the
     percentile interval of the same resamples is used.
@@ -64,10 +69,10 @@ def bootstrap_ci(values: Sequence[float]) -> tuple[float, float] | None:
 
 def _bootstrap(units: np.ndarray) -> tuple[float, float] | None:
     """The interval of the mean of ``units`` as they are (each one independent evidence), or
-    ``None`` when they do not vary."""
+    ``None`` when there are fewer than :data:`MIN_UNITS` or they do not vary."""
     from scipy import stats
 
-    if np.unique(units).size < 2:
+    if units.size < MIN_UNITS or np.unique(units).size < 2:
         return None
     for method in ("BCa", "percentile"):
         with warnings.catch_warnings():
@@ -127,7 +132,8 @@ def probability_of_improvement(rule: Sequence[float], reference: Sequence[float]
 
 def verdict(ci: tuple[float, float] | None) -> str:
     """``better`` when the whole interval of (rule − reference) is below 0 (lower is better),
-    ``worse`` when it is above, ``within noise`` when it holds 0, ``undetermined`` without one."""
+    ``worse`` when it is above, ``within noise`` when it holds 0, ``undetermined`` without one
+    (fewer than :data:`MIN_UNITS` distinct units, or every one gave the same difference)."""
     if ci is None:
         return UNDETERMINED
     low, high = ci

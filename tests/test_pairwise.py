@@ -57,8 +57,10 @@ def test_pairwise_entry_is_the_paired_difference_of_the_rows(sweep):
     units = [(u, s) for u in summary["utterances"] for s in ("3", "4")]
     rule = [by[("quicklap", u, s)] for u, s in units]
     reference = [by[("phri", u, s)] for u, s in units]
-    expected = stats.paired(rule, reference)
+    expected = stats.paired(rule, reference, rows=[u for u, _ in units], cols=[s for _, s in units])
     assert e["n"] == 12 and e["n_effective"] == 6
+    # The seeds are copies: the sign test runs over the six utterances (6 of 6: 2 · 2⁻⁶).
+    assert e["p_value"] == pytest.approx(0.03125)
     assert e["n_effective"] == expected.n_effective
     assert e["diff"] == pytest.approx(expected.diff)
     assert e["diff"] == pytest.approx(np.mean(rule) - np.mean(reference))

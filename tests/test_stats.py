@@ -123,7 +123,10 @@ def test_within_spread_is_the_pooled_standard_deviation_within_groups():
     assert math.isnan(stats.within_spread([[1.0], [2.0]]))
 
 
-def rows_of(method, overrides, values, scenario="C", utterances=("a", "b", "c")):
+UTTERANCES = ("a", "b", "c", "d", "e", "f")
+
+
+def rows_of(method, overrides, values, scenario="C"):
     return [
         {
             "scenario": scenario,
@@ -135,7 +138,7 @@ def rows_of(method, overrides, values, scenario="C", utterances=("a", "b", "c"))
             "status": "ok",
             "nmse": values[i][j],
         }
-        for i, u in enumerate(utterances)
+        for i, u in enumerate(UTTERANCES)
         for j, seed in enumerate((1, 2))
     ]
 
@@ -143,9 +146,9 @@ def rows_of(method, overrides, values, scenario="C", utterances=("a", "b", "c"))
 def test_pairwise_matches_a_shared_setting_and_compares_each_tuned_rate():
     from qlap_cli.sweep import summary
 
-    slow = [[0.5, 0.6], [0.5, 0.6], [0.5, 0.6]]
-    fast = [[0.2, 0.3], [0.2, 0.3], [0.2, 0.3]]
-    ours = [[0.3, 0.35], [0.25, 0.3], [0.4, 0.45]]
+    slow = [[0.5, 0.6]] * 6
+    fast = [[0.2, 0.3]] * 6
+    ours = [[0.3, 0.35], [0.25, 0.3], [0.4, 0.45], [0.3, 0.32], [0.28, 0.33], [0.36, 0.4]]
     tuned = [
         *rows_of("phri", "learning.lr.phri=0.5", slow),
         *rows_of("phri", "learning.lr.phri=4", fast),
@@ -155,16 +158,17 @@ def test_pairwise_matches_a_shared_setting_and_compares_each_tuned_rate():
     assert table["reference"] == ["phri (learning.lr.phri=0.5)", "phri (learning.lr.phri=4)"]
     nmse = {e["reference"]: e for e in table["entries"] if e["metric"] == "nmse"}
     assert set(nmse) == set(table["reference"])
-    assert nmse["phri (learning.lr.phri=0.5)"]["diff"] == pytest.approx(2.05 / 6 - 0.55)
+    assert nmse["phri (learning.lr.phri=0.5)"]["diff"] == pytest.approx(4.04 / 12 - 0.55)
     assert nmse["phri (learning.lr.phri=0.5)"]["verdict"] == "better"
-    assert nmse["phri (learning.lr.phri=4)"]["diff"] == pytest.approx(2.05 / 6 - 0.25)
+    assert nmse["phri (learning.lr.phri=4)"]["diff"] == pytest.approx(4.04 / 12 - 0.25)
     assert nmse["phri (learning.lr.phri=4)"]["verdict"] == "worse"
-    # Sign tests: 6 wins of 6; 5 losses of 5 (one tie, 0.3 = 0.3, dropped). Holm over the
-    # two: the smaller p times 2 = 0.0625, the larger times 1 = 0.0625.
-    assert nmse["phri (learning.lr.phri=0.5)"]["p_value"] == pytest.approx(0.03125)
-    assert nmse["phri (learning.lr.phri=4)"]["p_value"] == pytest.approx(0.0625)
-    assert nmse["phri (learning.lr.phri=4)"]["p_improve"] == pytest.approx(0.5 / 6)
-    assert [e["p_adjusted"] for e in nmse.values()] == pytest.approx([0.0625, 0.0625])
+    # Sign tests over the six utterances (each averaged over its seeds): 6 of 6 either way.
+    # Holm over the two: the smaller p times 2, the larger times 1, made non-decreasing.
+    for e in nmse.values():
+        assert e["n"] == 12 and e["p_value"] == pytest.approx(0.03125)
+        assert e["p_adjusted"] == pytest.approx(0.0625)
+    # P(better) over the 11 distinct (rule, reference) pairs: one tie (0.3 against 0.3).
+    assert nmse["phri (learning.lr.phri=4)"]["p_improve"] == pytest.approx(0.5 / 11)
     # A --set axis every rule ran: a rule at k=1 is matched with the reference at k=1 only.
     shared = [
         *rows_of("phri", "learning.k=1", slow),
@@ -179,3 +183,52 @@ def test_pairwise_matches_a_shared_setting_and_compares_each_tuned_rate():
     }
     with pytest.raises(Exception, match="--against masked: not a rule of this sweep"):
         summary.pairwise(shared, "masked")
+
+
+def width(ci):
+    return ci[1] - ci[0]
+
+
+def test_crossed_ci_counts_each_factor_for_the_spread_it_has():
+    utterances = np.array([0.21, 0.25, 0.27, 0.30, 0.33, 0.40])
+    # Five seeds that are copies: the interval is the utterances' own.
+    copies = np.repeat(utterances[:, None], 5, axis=1)
+    alone = stats.bootstrap_ci(utterances)
+    crossed = stats.crossed_ci(copies)
+    assert crossed == pytest.approx(alone, abs=0.05 * width(alone))
+    assert stats.independent_units(copies) == 6
+    # Seeds that move the sixth decimal do not make 30 units of evidence either.
+    near = copies + np.arange(5)[None, :] * 1e-6
+    assert width(stats.crossed_ci(near)) == pytest.approx(width(alone), rel=0.05)
+    assert width(stats.bootstrap_ci(near.ravel())) < 0.6 * width(alone)
+    # A rule that ignores the words: rows repeat, the seeds are the units.
+    seeds = np.array([0.50, 0.52, 0.47, 0.55, 0.49, 0.51, 0.53])
+    ignores = np.repeat(seeds[None, :], 6, axis=0)
+    assert stats.crossed_ci(ignores) == pytest.approx(
+        stats.bootstrap_ci(seeds), abs=0.05 * width(stats.bootstrap_ci(seeds))
+    )
+    # Five seeds and nothing else: too few units for an interval.
+    assert stats.crossed_ci(ignores[:, :5]) is None
+    # Noise across seeds on top of the utterances widens the interval.
+    noisy = copies + np.random.default_rng(3).normal(0, 0.05, copies.shape)
+    assert width(stats.crossed_ci(noisy)) > width(alone)
+
+
+def test_table_lays_values_out_by_their_labels():
+    grid = stats.table([1.0, 2.0, 3.0], ["a", "a", "b"], [1, 2, 1])
+    assert grid[0].tolist() == [1.0, 2.0] and grid[1, 0] == 3.0 and math.isnan(grid[1, 1])
+    # A missing cell drops its column from the interval rather than biasing it.
+    assert stats.crossed_ci(grid) is None
+
+
+def test_paired_on_a_crossed_table_tests_over_utterances():
+    rng = np.random.default_rng(7)
+    reference = np.repeat(rng.uniform(0.4, 0.6, 6)[:, None], 5, axis=1)
+    rule = reference - 0.1 + rng.normal(0, 1e-6, reference.shape)
+    rows = np.repeat(np.arange(6)[:, None], 5, axis=1).ravel()
+    cols = np.tile(np.arange(5), 6)
+    result = stats.paired(rule.ravel(), reference.ravel(), rows=rows, cols=cols)
+    assert (result.n, result.n_effective) == (30, 30)
+    # Six utterances of near-copies: the sign test's p is that of six units, not thirty.
+    assert result.p_value == pytest.approx(0.03125)
+    assert result.diff == pytest.approx(-0.1, abs=1e-5) and result.verdict == "better"

@@ -92,6 +92,70 @@ def _bootstrap(units: np.ndarray) -> tuple[float, float] | None:
     return None
 
 
+def table(values: Sequence[float], rows: Sequence[object], cols: Sequence[object]) -> np.ndarray:
+    """``values`` laid out as a rows × columns table (utterances × seeds, say) by their
+    ``rows`` and ``cols`` labels; a cell no value fills is NaN, a label given twice keeps the
+    last value."""
+    row_index = {r: i for i, r in enumerate(dict.fromkeys(rows))}
+    col_index = {c: j for j, c in enumerate(dict.fromkeys(cols))}
+    out = np.full((len(row_index), len(col_index)), np.nan)
+    for v, r, c in zip(values, rows, cols, strict=True):
+        out[row_index[r], col_index[c]] = v
+    return out
+
+
+def independent_units(grid: np.ndarray) -> int:
+    """How many independent units a rows × columns table of outcomes holds: its distinct
+    rows or its distinct columns, whichever are more (seeds that repeat each other add
+    nothing to six utterances; utterances a rule ignores add nothing to its seeds)."""
+    rows = {tuple(r) for r in grid.tolist()}
+    cols = {tuple(c) for c in grid.T.tolist()}
+    return max(len(rows), len(cols))
+
+
+def crossed_ci(grid: np.ndarray) -> tuple[float, float] | None:
+    """The 95 % BCa interval of the mean of a rows × columns table of outcomes (utterances ×
+    seeds), resampling rows and columns independently: the two-way ("pigeonhole") bootstrap
+    for a crossed design, through :func:`scipy.stats.bootstrap` on the row and column
+    indices. Seeds that are copies of each other add no width, and neither do utterances a
+    rule ignores; each factor contributes the spread it has.
+
+    Rows or columns with a missing cell are left out; ``None`` with fewer than
+    :data:`MIN_UNITS` independent units (:func:`independent_units`) or no spread.
+    """
+    from scipy import stats
+
+    m = np.asarray(grid, dtype=float)
+    m = m[:, np.all(np.isfinite(m), axis=0)] if m.size else m
+    m = m[np.all(np.isfinite(m), axis=1)] if m.size else m
+    if m.size == 0 or independent_units(m) < MIN_UNITS or np.unique(m).size < 2:
+        return None
+    if 1 in m.shape:  # one utterance or one seed: the other factor's distinct outcomes
+        return _bootstrap(distinct(m.ravel()))
+
+    def mean_of(r: np.ndarray, c: np.ndarray, axis: int = -1) -> np.ndarray:
+        return m[r[..., :, None], c[..., None, :]].mean(axis=(-2, -1))
+
+    indices = (np.arange(m.shape[0]), np.arange(m.shape[1]))
+    for method in ("BCa", "percentile"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = stats.bootstrap(
+                indices,
+                mean_of,
+                vectorized=True,
+                confidence_level=CONFIDENCE,
+                n_resamples=RESAMPLES,
+                batch=max(1, 5_000_000 // m.size),
+                method=method,
+                rng=np.random.default_rng(SEED),
+            )
+        low, high = (float(x) for x in result.confidence_interval)
+        if math.isfinite(low) and math.isfinite(high):
+            return low, high
+    return None
+
+
 def holm(pvalues: Sequence[float]) -> list[float]:
     """Holm's step-down adjustment of ``pvalues`` (family-wise error across all of them): the
     i-th smallest p is multiplied by (m − i + 1), made non-decreasing, capped at 1. NaN stays
@@ -171,14 +235,23 @@ class Paired:
 
 
 def paired(
-    rule: Sequence[float], reference: Sequence[float], *, lower_is_better: bool = True
+    rule: Sequence[float],
+    reference: Sequence[float],
+    *,
+    lower_is_better: bool = True,
+    rows: Sequence[object] | None = None,
+    cols: Sequence[object] | None = None,
 ) -> Paired:
     """Compare ``rule`` with ``reference``, matched unit by unit (the two sequences are
     aligned; pairs with a non-finite side are dropped).
 
-    A pair that repeats another exactly is one outcome seen twice and counts once. With
-    ``lower_is_better`` false the metric is negated first, so ``better`` still means better
-    (``diff`` keeps the metric's own sign).
+    Without ``rows`` and ``cols`` every distinct pair is an independent unit (a pair that
+    repeats another exactly is one outcome seen twice). With them, the units are a crossed
+    table, ``rows`` (utterances) × ``cols`` (seeds): the interval is the two-way bootstrap
+    (:func:`crossed_ci`) and the sign test runs over the row means (each utterance averaged
+    over its seeds), or over the column means when the rows do not differ (a pair of rules
+    that ignore the words). With ``lower_is_better`` false the metric is negated first, so
+    ``better`` still means better (``diff`` keeps the metric's own sign).
     """
     x = np.asarray(rule, dtype=float)
     y = np.asarray(reference, dtype=float)
@@ -190,18 +263,27 @@ def paired(
     ux = np.array([p[0] for p in pairs], dtype=float)
     uy = np.array([p[1] for p in pairs], dtype=float)
     sign = 1.0 if lower_is_better else -1.0
-    d = ux - uy
-    if d.size == 0:
+    if not pairs:
         return Paired(math.nan, None, 0, 0, math.nan, math.nan, UNDETERMINED)
-    ci = _bootstrap(d)
+    if rows is None or cols is None:
+        d = ux - uy
+        diff, ci, p_value = float(np.mean(d)), _bootstrap(d), sign_test(d)
+    else:
+        r = [v for v, k in zip(rows, keep, strict=True) if k]
+        c = [v for v, k in zip(cols, keep, strict=True) if k]
+        grid = table(x - y, r, c)
+        diff, ci = float(np.nanmean(grid)), crossed_ci(grid)
+        row_means, col_means = np.nanmean(grid, axis=1), np.nanmean(grid, axis=0)
+        distinct_rows = len({tuple(v) for v in grid.tolist()})
+        p_value = sign_test(row_means if distinct_rows > 1 else col_means)
     oriented = None if ci is None else tuple(sorted((sign * ci[0], sign * ci[1])))
     return Paired(
-        diff=float(np.mean(d)),
+        diff=diff,
         ci=ci,
         n=int(x.size),
         n_effective=len(pairs),
         p_improve=probability_of_improvement(sign * ux, sign * uy),
-        p_value=sign_test(d),
+        p_value=p_value,
         verdict=verdict(oriented),
     )
 

@@ -163,18 +163,40 @@ def _values(rows: Iterable[dict[str, Any]], metric: str) -> list[float]:
     return [float(r[metric]) for r in rows if _finite(r.get(metric))]
 
 
-def _interval(rows: Sequence[dict[str, Any]], metric: str, prefix: str | None = None) -> dict:
-    """A cell's ``ci`` (95 % bootstrap interval of the mean over its distinct outcomes),
-    ``n`` (rows with the measure) and ``n_effective`` (distinct outcomes), keyed
-    ``<metric>_ci`` and so on unless ``prefix`` is given ("" for NMSE's plain names)."""
-    values = _values(rows, metric)
-    ci = stats.bootstrap_ci(values)
+def _interval(
+    rows: Sequence[dict[str, Any]],
+    metric: str,
+    prefix: str | None = None,
+    factor: str = "utterance",
+) -> dict:
+    """A cell's ``ci`` (95 % two-way bootstrap interval of the mean over its ``factor`` ×
+    seed table, :func:`~qlap_cli.sweep.stats.crossed_ci`), ``n`` (rows with the measure)
+    and ``n_effective`` (distinct outcomes), keyed ``<metric>_ci`` and so on unless
+    ``prefix`` is given ("" for NMSE's plain names)."""
+    mine = [r for r in rows if _finite(r.get(metric))]
+    values = _values(mine, metric)
+    grid = stats.table(values, [r[factor] for r in mine], _seed_columns(mine))
+    ci = stats.crossed_ci(grid)
     head = f"{metric}_" if prefix is None else prefix
     return {
         f"{head}ci": None if ci is None else list(ci),
         f"{head}n": len(values),
         f"{head}n_effective": stats.effective_n(values),
     }
+
+
+def _seed_columns(rows: Sequence[dict[str, Any]]) -> list[int]:
+    """Each row's seed as its rank among its scenario's seeds: the columns of a crossed
+    table, so scenarios whose seeds differ (``--seeds N`` counts from each scenario's own)
+    still share columns."""
+    seeds: dict[Any, set] = defaultdict(set)
+    for r in rows:
+        seeds[r.get("scenario")].add(r["seed"])
+    rank = {
+        scenario: {seed: i for i, seed in enumerate(sorted(values, key=str))}
+        for scenario, values in seeds.items()
+    }
+    return [rank[r.get("scenario")][r["seed"]] for r in rows]
 
 
 def _outcome(row: dict[str, Any]) -> tuple:
@@ -247,10 +269,18 @@ def cell_warnings(cells: Sequence[dict[str, Any]]) -> list[str]:
     return out
 
 
-def by_human(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+def by_human(
+    cells: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]] | None = None
+) -> list[dict[str, Any]]:
     """The robustness table from :func:`by_scenario`'s cells: NMSE and replay regrets per
-    (human, method, setting), the mean over scenarios of each scenario's value ± SEM and a
-    bootstrap interval across scenarios (with one scenario, that scenario's own)."""
+    (human, method, setting), the mean over scenarios of each scenario's value ± SEM across
+    scenarios (with one scenario, that scenario's own mean ± SEM). With the sweep's ``rows``,
+    each has the two-way bootstrap interval over its (scenario, utterance) × seed table."""
+    pooled: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
+    for r in _ok(_with_overrides(rows or [])):
+        pooled[(r["human"], r["method"], r["overrides"])].append(
+            {**r, "cluster": (r["scenario"], r["utterance"])}
+        )
     groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
     for c in cells:
         groups[(c["human"], c["method"], c["overrides"])].append(c)
@@ -262,11 +292,13 @@ def by_human(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             values = [c[metric] for c in mine if _finite(c.get(metric))]
             if len(mine) == 1:
                 entry[metric], entry[sem] = mine[0].get(metric, math.nan), mine[0].get(sem)
-                entry[f"{head}ci"] = mine[0].get(f"{head}ci")
             else:
                 entry[metric], entry[sem] = mean_sem(values)
-                ci = stats.bootstrap_ci(values)
-                entry[f"{head}ci"] = None if ci is None else list(ci)
+            group = pooled.get((human, method, overrides))
+            if group:
+                entry.update(_interval(group, metric, head, factor="cluster"))
+            elif len(mine) == 1:
+                entry[f"{head}ci"] = mine[0].get(f"{head}ci")
         entry["episodes"] = sum(c["episodes"] for c in mine)
         entry["degraded"] = sum(c["degraded"] for c in mine)
         entry["failed"] = sum(c["failed"] for c in mine)
@@ -292,7 +324,7 @@ def by_utterance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 **_describe(method, overrides),
                 "nmse": mean,
                 "sem": sem,
-                **_interval(mine, "nmse", ""),
+                **_interval(mine, "nmse", "", factor="scenario"),
                 "episodes": len(mine),
                 **left.get((utterance, human, method, overrides), {"degraded": 0, "failed": 0}),
             }
@@ -482,10 +514,13 @@ def compare_labels(
         and (scenarios is None or u[0] in scenarios)
         and (human is None or u[1] == human)
     ]
+    references = [b for _, b in matched]
     return stats.paired(
         [_measure(a, metric) for a, _ in matched],
-        [_measure(b, metric) for _, b in matched],
+        [_measure(b, metric) for b in references],
         lower_is_better=METRICS.get(metric, True),
+        rows=[(b["scenario"], b["human"], b["overrides"], b["utterance"]) for b in references],
+        cols=_seed_columns(references),
     )
 
 
@@ -576,7 +611,7 @@ def summarise(
         "labels": _order(label(r["method"], r["overrides"]) for r in rows),
         "utterances": _order(r["utterance"] for r in rows),
         "by_scenario": cells,
-        "by_human": by_human(cells),
+        "by_human": by_human(cells, rows),
         "by_utterance": by_utterance(rows),
         "convergence": convergence(rows),
         "best": best,

@@ -18,8 +18,8 @@ FIGURES = (
 )
 #: What every error bar shows.
 INTERVAL = (
-    "bars: mean; whiskers: 95 % bootstrap CI of the mean over distinct outcomes "
-    "(copies counted once)"
+    "bars: mean; whiskers: 95 % two-way bootstrap CI of the mean (utterances × seeds: "
+    "copies add no width; see docs/statistics.md)"
 )
 #: Drawn when a sweep has more than one simulated person (``--human a,b``).
 ROBUSTNESS = "robustness.png"

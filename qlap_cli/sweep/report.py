@@ -59,7 +59,7 @@ def print_summary(data: dict[str, Any], console) -> None:
     from rich.table import Table
 
     labels = data["labels"]
-    spread = "mean [95 % bootstrap CI over distinct outcomes], n rows"
+    spread = "mean [95 % two-way bootstrap CI, utterances × seeds], n rows (distinct)"
     for group, metric, title in (
         ("scenario", "nmse", f"NMSE by scenario ({spread})"),
         (

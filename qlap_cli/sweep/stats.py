@@ -8,9 +8,11 @@ call them and docs/statistics.md explains them for a reader of those tables.
   utterance; in a layout the seed does not change, every seed replays the same episode), so
   every interval and test here runs over the *distinct* units, and says how many there were
   (:func:`effective_n`).
-* Intervals are scipy's bias-corrected and accelerated bootstrap of the mean
-  (:func:`bootstrap_ci`), with a fixed generator so a table rebuilt from the same rows is the
-  same to the last digit.
+* Intervals are scipy's bias-corrected and accelerated bootstrap of the mean, with a fixed
+  generator so a table rebuilt from the same rows is the same to the last digit: over
+  independent units (:func:`bootstrap_ci`), or over a crossed utterances × seeds table,
+  resampling its rows and columns independently (:func:`crossed_ci`), so seeds that copy
+  each other add no width.
 * A paired comparison (:func:`paired`) takes the two rules' outcomes on matched units (same
   scenario, utterance, seed, person and setting), and gives the mean difference, its interval,
   the probability of improvement (rliable's definition), the sign test's p-value, and a

@@ -4,12 +4,12 @@
 × 6 utterances) × the authors' 5 seeds; every episode also replays its final weights without
 corrections (replay regret). pHRI's rate 0 is the untaught robot.
 
-    python benchmarks/bench_compare.py [--workers N] [--seeds N] [--out DIR] [--readme]
+    python benchmarks/bench_compare.py [--workers N] [--seeds N] [--out DIR] [--docs]
                                        [--report-only]
 
 ``--out`` keeps the sweep (a rerun resumes it); ``--report-only`` rebuilds the tables from
-the rows already there without running anything; ``--readme`` writes the tables into
-README.md between their markers (see readme_tables.py).
+the rows already there without running anything; ``--docs`` writes the tables into
+docs/results.md between their markers (see readme_tables.py).
 """
 
 from __future__ import annotations
@@ -81,7 +81,13 @@ def main() -> None:
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--seeds", type=int, default=5, help="the authors' first N seeds")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench-driving")
-    parser.add_argument("--readme", action="store_true", help="write the tables into README.md")
+    parser.add_argument(
+        "--docs",
+        "--readme",
+        dest="docs",
+        action="store_true",
+        help="write the tables into docs/results.md",
+    )
     parser.add_argument("--report-only", action="store_true", help="tables from --out's rows")
     args = parser.parse_args()
     compare = [
@@ -95,7 +101,7 @@ def main() -> None:
     print(f"{len(sweep.rows)} result rows in {sweep.wall_s:.1f} s ({sweep.ran})")
     nmse, replay = tables(sweep)
     print(nmse, replay, sep="\n\n")
-    if args.readme:
+    if args.docs:
         replace_table("driving-nmse", nmse)
         replace_table("driving-replay", replay)
 

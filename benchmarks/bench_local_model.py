@@ -2,7 +2,7 @@
 a user runs it: `qlap parse` on the six paper utterances of driving/c (in the context of the
 episode's first correction), optionally one `qlap run` episode and a small `qlap compare`.
 
-Prints a Markdown table for the README's "Local models" section, with each call's latency and
+Prints a Markdown table for docs/local-models.md, with each call's latency and
 the machine's load average (the model shares the CPU with everything else running).
 
 Either start llama-cpp-python's server here (and stop it at the end):

@@ -5,11 +5,11 @@ once per seed + masked, language-only, QuickLAP × 6 utterances) × 5 seeds, in 
 every episode also replays its final weights without corrections. pHRI's rate 0 is the
 untaught robot.
 
-    python benchmarks/bench_robosuite_grid.py [--workers N] [--seeds 5] [--out DIR] [--readme]
+    python benchmarks/bench_robosuite_grid.py [--workers N] [--seeds 5] [--out DIR] [--docs]
                                               [--report-only]
 
 ``--out`` keeps the sweep (a rerun resumes it); ``--report-only`` rebuilds the tables from
-the rows already there; ``--readme`` writes one table per scenario into README.md between its
+the rows already there; ``--docs`` writes one table per scenario into docs/robosuite.md between its
 markers (see readme_tables.py).
 """
 
@@ -71,7 +71,13 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=5, help="the authors' first N seeds")
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "bench-robosuite")
     parser.add_argument("--scenarios", default=",".join(SCENARIOS))
-    parser.add_argument("--readme", action="store_true", help="write the tables into README.md")
+    parser.add_argument(
+        "--docs",
+        "--readme",
+        dest="docs",
+        action="store_true",
+        help="write the tables into docs/robosuite.md",
+    )
     parser.add_argument("--report-only", action="store_true", help="tables from --out's rows")
     args = parser.parse_args()
     names = args.scenarios.split(",")
@@ -87,7 +93,7 @@ def main() -> None:
     for name in names:
         text = table(sweep, name)
         print(f"\n{name}\n{text}")
-        if args.readme:
+        if args.docs:
             replace_table(f"robosuite-{name}", text)
 
 

@@ -1,11 +1,11 @@
 """Run the robustness suite: every built-in simulated person with the paper's user-study rules,
 on the driving scenarios and on two_block (mock backend), time it, and print its tables.
 
-    python benchmarks/bench_robustness.py [--seeds N] [--workers N] [--out DIR] [--readme]
+    python benchmarks/bench_robustness.py [--seeds N] [--workers N] [--out DIR] [--docs]
                                           [--report-only]
 
 Two sweeps, one per domain (their NMSE and regret scales differ, so they are never averaged
-together), each the command the README shows:
+together), each the command docs/results.md shows:
 
     qlap compare SCENARIOS --methods phri,language-only,quicklap --utterances paper
         --human expert,noisy,late,brief,inconsistent,misleading,contradicting,indirect,silent
@@ -15,8 +15,8 @@ Each cell is the person's mean over the domain's scenarios and seeds, then in br
 change from the expert, paired by scenario and seed (± SEM over those pairs): each (scenario,
 seed) is first averaged over its utterances (the paper's six for people who say them, the
 person's own words otherwise). ``--out`` keeps the sweeps (a rerun resumes them);
-``--report-only`` rebuilds the tables from the rows already there; ``--readme`` writes them
-into README.md between their markers (see readme_tables.py).
+``--report-only`` rebuilds the tables from the rows already there; ``--docs`` writes them
+into docs/results.md between their markers (see readme_tables.py).
 """
 
 from __future__ import annotations
@@ -92,7 +92,13 @@ def main() -> None:
     parser.add_argument("--seeds", type=int, default=2, help="seeds per scenario (default 2)")
     parser.add_argument("--workers", type=int, default=None)
     parser.add_argument("--out", type=Path, default=ROOT / "results" / "robustness")
-    parser.add_argument("--readme", action="store_true", help="write the tables into README.md")
+    parser.add_argument(
+        "--docs",
+        "--readme",
+        dest="docs",
+        action="store_true",
+        help="write the tables into docs/results.md",
+    )
     parser.add_argument("--report-only", action="store_true", help="tables from --out's rows")
     args = parser.parse_args()
     workers = ["--workers", str(args.workers)] if args.workers else []
@@ -106,7 +112,7 @@ def main() -> None:
         print(f"{domain}: {len(sweep.rows)} result rows in {sweep.wall_s:.1f} s ({sweep.ran})")
         text = table(sweep)
         print(text, end="\n\n")
-        if args.readme:
+        if args.docs:
             replace_table(f"robustness-{domain}", text)
 
 

@@ -1,10 +1,10 @@
-"""The README's performance table (simulation, sweeps, CLI), measured by the bench scripts.
+"""docs/performance.md's table (simulation, sweeps, CLI), measured by the bench scripts.
 
-    python benchmarks/performance_table.py [--before REV] [--repeat 5] [--readme]
+    python benchmarks/performance_table.py [--before REV] [--repeat 5] [--docs]
 
 ``--before REV`` also times the driving episode and its split on an older revision (extracted
-with ``git archive``, run first on PYTHONPATH), for the "was" figures; ``--readme`` writes the
-table into README.md between its markers. The fault and play-window rows are
+with ``git archive``, run first on PYTHONPATH), for the "was" figures; ``--docs`` writes the
+table into docs/performance.md between its markers. The fault and play-window rows are
 ``bench_faults.py``'s and ``bench_play.py``'s. Timings are best-of-N wall times; on a shared
 machine run it when the load is low (the load average is printed with the table).
 """
@@ -99,7 +99,13 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--before", metavar="REV", help="Also time the driving episode at REV.")
     parser.add_argument("--repeat", type=int, default=5)
-    parser.add_argument("--readme", action="store_true", help="Write the table into README.md.")
+    parser.add_argument(
+        "--docs",
+        "--readme",
+        dest="docs",
+        action="store_true",
+        help="write the table into docs/performance.md",
+    )
     args = parser.parse_args()
     r = str(args.repeat)
     rows: list[tuple[str, str, str]] = []
@@ -211,7 +217,7 @@ def main() -> None:
     table = markdown_table(("what", "measured", "script"), rows)
     print(f"Measured on {os.cpu_count()} cores, load average {os.getloadavg()[0]:.1f} at the end.")
     print(table)
-    if args.readme:
+    if args.docs:
         replace_table("performance", table)
 
 

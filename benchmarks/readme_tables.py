@@ -1,7 +1,7 @@
 """Published tables are regenerated, never hand-edited: write one between its markers.
 
-A Markdown file (the README, a page in docs/) marks each generated table with a pair of
-HTML comments, which GitHub does not show:
+A page of the documentation site (docs/) marks each generated table with a pair of HTML
+comments, which neither GitHub nor MkDocs shows:
 
     <!-- table: driving-nmse -->
     | ... the table a benchmark script wrote ... |
@@ -9,8 +9,10 @@ HTML comments, which GitHub does not show:
 
 A benchmark script builds its table with :func:`markdown_table` and calls
 :func:`replace_table`; everything between the two markers is replaced, the rest of the file
-is left alone. A marker that is missing is an error, so a renamed table cannot silently stop
-being updated.
+is left alone. :data:`TABLES` says which page holds each table (``tests/test_docs.py`` checks
+that each pair of markers is there exactly once, and that no page has markers nobody writes).
+A marker that is missing or doubled is an error, so a moved or renamed table cannot silently
+stop being updated.
 """
 
 from __future__ import annotations
@@ -21,7 +23,19 @@ from collections.abc import Sequence
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
-README = ROOT / "README.md"
+DOCS = ROOT / "docs"
+
+# Every generated table, by marker name, and the page that shows it.
+TABLES: dict[str, Path] = {
+    "driving-nmse": DOCS / "results.md",  # bench_compare.py
+    "driving-replay": DOCS / "results.md",  # bench_compare.py
+    "robustness-driving": DOCS / "results.md",  # bench_robustness.py
+    "robustness-two_block": DOCS / "results.md",  # bench_robustness.py
+    "robosuite-two_block": DOCS / "robosuite.md",  # bench_robosuite_grid.py
+    "robosuite-two_block_uniform": DOCS / "robosuite.md",  # bench_robosuite_grid.py
+    "robosuite-two_block_long": DOCS / "robosuite.md",  # bench_robosuite_grid.py
+    "performance": DOCS / "performance.md",  # performance_table.py
+}
 
 
 def markdown_table(header: Sequence[str], rows: Sequence[Sequence[str]]) -> str:
@@ -40,18 +54,32 @@ def mean_sem(mean: float | None, sem: float | None, digits: int = 4) -> str:
     return f"{mean:.{digits}f} ± {sem:.{digits}f}"
 
 
-def replace_table(name: str, table: str, path: Path = README) -> None:
-    """Put ``table`` between the ``name`` markers of ``path``."""
-    text = path.read_text(encoding="utf-8")
-    pattern = re.compile(
+def markers(name: str) -> re.Pattern[str]:
+    """The ``name`` markers and what lies between them."""
+    return re.compile(
         rf"(<!-- table: {re.escape(name)} -->\n)(?:.*?\n)?(<!-- end table: {re.escape(name)} -->)",
         re.DOTALL,
     )
-    if not pattern.search(text):
+
+
+def replace_table(name: str, table: str, path: Path | None = None) -> None:
+    """Put ``table`` between the ``name`` markers of ``path`` (default: its page in TABLES)."""
+    if path is None:
+        if name not in TABLES:
+            raise SystemExit(
+                f"no page for table '{name}'; add it to TABLES in benchmarks/readme_tables.py"
+            )
+        path = TABLES[name]
+    text = path.read_text(encoding="utf-8")
+    pattern = markers(name)
+    begins = text.count(f"<!-- table: {name} -->\n")
+    ends = text.count(f"<!-- end table: {name} -->")
+    if (begins, ends) != (1, 1) or not pattern.search(text):
         raise SystemExit(
-            f"{path}: no markers for table '{name}'; add '<!-- table: {name} -->' and "
-            f"'<!-- end table: {name} -->' where it belongs"
+            f"{path}: table '{name}' needs one '<!-- table: {name} -->' line and, after it, one "
+            f"'<!-- end table: {name} -->'; found {begins} and {ends}"
         )
     new = pattern.sub(lambda m: m[1] + table.rstrip("\n") + "\n" + m[2], text, count=1)
     path.write_text(new, encoding="utf-8")
-    print(f"wrote table '{name}' into {path.relative_to(ROOT)}")
+    shown = path.relative_to(ROOT) if path.is_relative_to(ROOT) else path
+    print(f"wrote table '{name}' into {shown}")

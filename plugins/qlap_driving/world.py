@@ -114,7 +114,7 @@ class Fidelity:
     Defaults keep the authors' tuned feature shapes but fix what contradicts the code's own
     intent (cars invisible to learning, a frictionless planner, car repulsion from behind).
     The shipped paper scenarios set every switch to the authors' behaviour; see
-    README.md ("Paper vs the authors' code").
+    docs/paper-vs-code.md.
     """
 
     learner_sees_cars: bool = True

@@ -28,8 +28,13 @@ markdown_extensions:
   - tables
   - toc:
       permalink: true
+  - pymdownx.betterem:
+      smart_enable: all
   - pymdownx.highlight
   - pymdownx.superfences
+
+hooks:
+  - docs_hooks/table_pipes.py
 
 validation:
   omitted_files: warn

@@ -79,7 +79,9 @@ class DrivingDomain:
         cfg = self.config
         self._warm.clear()
         heading = _float32 if cfg.fidelity.float32_headings else float
-        cars = np.array([(c.x, c.y, c.speed, heading(c.heading)) for c in cfg.cars], dtype=float)
+        cars = np.array(
+            [(c.x, c.y, c.speed, heading(c.heading)) for c in cfg.other_cars(seed)], dtype=float
+        )
         ego = CarState(cfg.ego.x, cfg.ego.y, cfg.ego.speed, heading(cfg.ego.heading))
         return DrivingWorld(self.layout(seed), ego, cars.reshape(-1, 4))
 

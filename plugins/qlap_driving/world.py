@@ -10,8 +10,10 @@ from __future__ import annotations
 import math
 import random
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any
+
+import numpy as np
 
 from qlap_cli.fields import ErrorFactory, FieldReader, short
 
@@ -92,6 +94,23 @@ class Jitter:
 
 
 @dataclass(frozen=True)
+class RandomLayout:
+    """Independent replicates (``simulation.layout``): every obstacle moved by the seed.
+
+    After the authors' jitter, a ``numpy.random.default_rng(seed)`` draws, for each cone and
+    then each puddle in list order, its lane (uniform over ``road.lanes`` when ``lanes``; the
+    obstacle keeps its offset from its nearest lane median), then a uniform shift of width
+    ``x`` across and ``y`` along the road; then, for each other car, a uniform shift of width
+    ``car_y`` of its starting y. Positions are clipped to the road's edges.
+    """
+
+    lanes: bool = True
+    x: float = 0.02
+    y: float = 0.6
+    car_y: float = 0.2
+
+
+@dataclass(frozen=True)
 class PlannerConfig:
     """The receding-horizon MPC: ``sgd`` is the authors' optimiser, ``lbfgs`` a stronger one.
 
@@ -148,6 +167,7 @@ class WorldConfig:
     puddle_size: tuple[float, float] = PUDDLE_SIZE
     car_size: tuple[float, float] = CAR_SIZE
     jitter: Jitter | None = field(default_factory=Jitter)
+    layout: RandomLayout | None = None
     dt: float = 0.1
     friction: float = 0.2
     speed_limit: float = 0.5
@@ -173,9 +193,37 @@ class WorldConfig:
                 for pos in group[first:]:
                     pos[0] += self.jitter.x * rnd.random() - self.jitter.x / 2
                     pos[1] += self.jitter.y * rnd.random() - self.jitter.y / 2
+        if self.layout is not None:
+            rng = np.random.default_rng(seed)
+            cones, puddles = (_randomise(rng, g, self.layout, self.road) for g in (cones, puddles))
         return tuple(Obstacle("cone", x, y, *self.cone_size) for x, y in cones) + tuple(
             Obstacle("puddle", x, y, *self.puddle_size) for x, y in puddles
         )
+
+    def other_cars(self, seed: int) -> tuple[OtherCar, ...]:
+        """The other cars at the start of an episode with ``seed`` (moved by ``layout``)."""
+        if self.layout is None or not self.cars:
+            return self.cars
+        rng = np.random.default_rng(seed)
+        for group in (self.cones, self.puddles):  # the same draws as obstacles(), then the cars'
+            _randomise(rng, [list(p) for p in group], self.layout, self.road)
+        shifts = rng.uniform(-0.5, 0.5, len(self.cars)) * self.layout.car_y
+        return tuple(replace(c, y=c.y + float(d)) for c, d in zip(self.cars, shifts, strict=True))
+
+
+def _randomise(
+    rng: np.random.Generator, group: list[list[float]], layout: RandomLayout, road: Road
+) -> list[list[float]]:
+    """``group``'s [x, y] centres moved as :class:`RandomLayout` says, drawing from ``rng``."""
+    lanes = np.asarray(road.lanes)
+    out = []
+    for x, y in group:
+        nearest = lanes[np.argmin(np.abs(lanes - x))]
+        lane = lanes[rng.integers(len(lanes))] if layout.lanes else nearest
+        dx, dy = rng.uniform(-0.5, 0.5, 2) * (layout.x, layout.y)
+        new_x = float(np.clip(lane + (x - nearest) + dx, road.left_limit, road.right_limit))
+        out.append([new_x, float(y + dy)])
+    return out
 
 
 SIM_KEYS = (
@@ -189,6 +237,7 @@ SIM_KEYS = (
     "puddles",
     "cars",
     "jitter",
+    "layout",
     "planner",
     "fidelity",
 )
@@ -204,6 +253,10 @@ ROAD_KEYS = (
 EGO_KEYS = ("x", "y", "speed", "heading_deg")
 SIZE_KEYS = ("cone", "puddle", "car")
 JITTER_KEYS = ("cones_from", "puddles_from", "x", "y")
+LAYOUT_KEYS = ("randomise", "lanes", "x", "y", "car_y")
+#: ``layout: paper`` keeps the listed positions (and the authors' jitter); ``random`` moves
+#: every obstacle by the seed at :class:`RandomLayout`'s defaults.
+LAYOUTS = ("paper", "random")
 PLANNER_KEYS = (
     "optimizer",
     "horizon",
@@ -269,6 +322,7 @@ def parse_world(raw: Any, feature_names: Sequence[str], error: ErrorFactory) -> 
         puddle_size=puddle_size,
         car_size=car_size,
         jitter=_jitter(p, sim.get("jitter", {})),
+        layout=_layout(p, sim.get("layout", "paper")),
         dt=p.number(sim.get("dt", 0.1), "simulation.dt", positive=True),
         friction=p.number(sim.get("friction", 0.2), "simulation.friction", minimum=0.0),
         speed_limit=p.number(sim.get("speed_limit", 0.5), "simulation.speed_limit", positive=True),
@@ -323,6 +377,28 @@ def _jitter(p: _Parser, raw: Any) -> Jitter | None:
         ),
         x=p.number(j.get("x", d.x), f"{where}.x", minimum=0.0),
         y=p.number(j.get("y", d.y), f"{where}.y", minimum=0.0),
+    )
+
+
+def _layout(p: _Parser, raw: Any) -> RandomLayout | None:
+    where = "simulation.layout"
+    if isinstance(raw, str):
+        return RandomLayout() if p.choice(raw, where, LAYOUTS) == "random" else None
+    if not isinstance(raw, dict):
+        raise p.error(
+            where,
+            f"must be paper, random or a mapping with keys {', '.join(LAYOUT_KEYS)}, "
+            f"not {short(raw)}",
+        )
+    c = p.mapping(raw, where, LAYOUT_KEYS)
+    if not p.boolean(c.get("randomise", True), f"{where}.randomise"):
+        return None
+    d = RandomLayout()
+    return RandomLayout(
+        lanes=p.boolean(c.get("lanes", d.lanes), f"{where}.lanes"),
+        x=p.number(c.get("x", d.x), f"{where}.x", minimum=0.0),
+        y=p.number(c.get("y", d.y), f"{where}.y", minimum=0.0),
+        car_y=p.number(c.get("car_y", d.car_y), f"{where}.car_y", minimum=0.0),
     )
 
 

@@ -174,3 +174,67 @@ def test_the_scenario_mapping_is_not_modified():
     before = copy.deepcopy(data)
     build(data).reset(SEED)
     assert data == before
+
+
+def test_layout_paper_is_the_authors_jitter_exactly():
+    default = DrivingDomain.from_scenario(scenario("cpc4")).reset(SEED)
+    paper = build(edit(["layout"], "paper", "cpc4")).reset(SEED)
+    switched_off = build(edit(["layout"], {"randomise": False}, "cpc4")).reset(SEED)
+    for world in (paper, switched_off):
+        assert world.layout.obstacles == default.layout.obstacles
+        np.testing.assert_array_equal(world.cars, default.cars)
+
+
+def test_layout_random_moves_every_obstacle_within_its_documented_ranges():
+    d = build(edit(["layout"], {"lanes": True, "x": 0.02, "y": 0.6, "car_y": 0.2}, "cpc4"))
+    cfg = d.config
+    paper = DrivingDomain.from_scenario(scenario("cpc4")).reset(SEED)
+    world = d.reset(SEED)
+    lanes = np.asarray(cfg.road.lanes)
+    for before, after in zip(paper.layout.obstacles, world.layout.obstacles, strict=True):
+        assert (after.kind, after.width, after.height) == (before.kind, before.width, before.height)
+        assert abs(after.y - before.y) <= 0.3
+        offset = before.x - lanes[np.argmin(np.abs(lanes - before.x))]
+        # on some lane median, at the obstacle's own offset from its lane, ± x/2
+        assert np.min(np.abs(lanes + offset - after.x)) <= 0.01 + 1e-12
+        assert cfg.road.left_limit <= after.x <= cfg.road.right_limit
+    # the first four cones (the ones the paper's corrections meet) move too
+    assert all(
+        (a.x, a.y) != (b.x, b.y)
+        for a, b in zip(paper.layout.cones[:4], world.layout.cones[:4], strict=True)
+    )
+    np.testing.assert_array_equal(world.cars[:, [0, 2, 3]], paper.cars[:, [0, 2, 3]])
+    assert np.all(np.abs(world.cars[:, 1] - paper.cars[:, 1]) <= 0.1)
+    assert np.any(world.cars[:, 1] != paper.cars[:, 1])
+
+
+def test_layout_random_is_a_function_of_the_seed():
+    d = build(edit(["layout"], "random", "c"))
+    again = build(edit(["layout"], "random", "c"))
+    assert d.reset(SEED).layout.obstacles == again.reset(SEED).layout.obstacles
+    layouts = {d.reset(SEED + i).layout.obstacles for i in range(5)}
+    assert len(layouts) == 5
+    # without lane changes each obstacle stays in its own lane
+    fixed = build(edit(["layout"], {"lanes": False, "x": 0.0, "y": 1.0}, "c"))
+    paper = DrivingDomain.from_scenario(scenario("c")).reset(SEED).layout
+    moved = fixed.reset(SEED).layout
+    assert [o.x for o in moved.cones] == [o.x for o in paper.cones]
+    assert [o.y for o in moved.cones] != [o.y for o in paper.cones]
+
+
+@pytest.mark.parametrize(
+    ("value", "field", "words"),
+    [
+        ("shuffled", "simulation.layout", "choose one of paper, random"),
+        (3, "simulation.layout", "must be paper, random or a mapping"),
+        ({"lane": True}, "simulation.layout.lane", "unknown key"),
+        ({"randomise": "yes"}, "simulation.layout.randomise", "true or false"),
+        ({"y": -1.0}, "simulation.layout.y", "at least 0.0"),
+        ({"car_y": "far"}, "simulation.layout.car_y", "must be a number"),
+    ],
+)
+def test_bad_layout_values_give_one_line_errors(value, field, words):
+    with pytest.raises(ScenarioError) as err:
+        build(edit(["layout"], value))
+    assert err.value.field == field
+    assert words in str(err.value) and "\n" not in str(err.value)

@@ -395,7 +395,7 @@ def test_tune_runs_one_rule_at_each_value_beside_the_others_at_their_defaults(tm
     assert tuned["phri"]["replay_regret"] == min(c["replay_regret"] for c in phri)
     assert tuned["oracle"]["overrides"] == "" and tuned["oracle"]["replay_regret"] == 0.0
     assert summary["tune_by"] == "replay_regret"
-    assert "Each rule at its best setting by replay_regret" in result.stderr
+    assert "Each rule at its setting chosen on reported by replay_regret" in result.stderr
 
 
 @pytest.mark.parametrize(

@@ -159,6 +159,15 @@ TuneByOpt = Annotated[
     str,
     typer.Option("--tune-by", help="What 'best setting' minimises: nmse or replay_regret."),
 ]
+TuneOnOpt = Annotated[
+    str,
+    typer.Option(
+        "--tune-on",
+        help="Where the tuned table's settings are chosen: 'seeds:K' (each scenario's K "
+        "smallest seeds choose, the others are reported), 'scenarios' (leave one scenario "
+        "out) or 'reported' (in-sample: the reported rows themselves).",
+    ),
+]
 ReplaySeedsOpt = Annotated[
     int,
     typer.Option(

@@ -19,6 +19,7 @@ from qlap_cli.cli.common import (
     RetriesOpt,
     TimeoutOpt,
     TuneByOpt,
+    TuneOnOpt,
     backend_settings,
     echo_json,
     make_console,
@@ -137,7 +138,7 @@ def compare_command(
         typer.Option(
             "--tune",
             help="A grid axis for one rule, METHOD:KEY=V1,V2,...; the tables then also show "
-            "each rule at its best setting (see --tune-by); repeatable.",
+            "each rule at the setting chosen on --tune-on by --tune-by; repeatable.",
         ),
     ] = None,
     human: Annotated[
@@ -150,6 +151,7 @@ def compare_command(
         ),
     ] = None,
     tune_by: TuneByOpt = "nmse",
+    tune_on: TuneOnOpt = "reported",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Run every (scenario, method, human, setting, utterance, seed) episode; resume where a
@@ -159,7 +161,7 @@ def compare_command(
     failed; rerunning the same command retries exactly those rows.
     """
     from qlap_cli import outputs
-    from qlap_cli.sweep import execute, executors, plan, report, summary
+    from qlap_cli.sweep import execute, executors, plan, report, summary, tuning
     from qlap_cli.sweep.lock import FolderLock
     from qlap_cli.sweep.results import RESULTS
 
@@ -181,6 +183,14 @@ def compare_command(
     tune_metric = summary.tune_metric(tune_by)
     axes = [plan.parse_axis(text) for text in set_ or []]
     axes += [plan.parse_tune(text, [u.name for u in upds]) for text in tune or []]
+    split = tuning.parse_split(tune_on)
+    if split.kind != "reported" and not any(len(a.values) > 1 for a in axes):
+        raise QlapError(
+            f"--tune-on {tune_on}: nothing is tuned; give a rule candidate settings with "
+            "--tune METHOD:KEY=V1,V2,... (or --set KEY=V1,V2,...)"
+        )
+    seed_count = len(seed_values) if isinstance(seed_values, list) else seed_values
+    tuning.check_split(split, len(scns), seed_count)
     if human is not None:
         if any(a.key == plan.HUMAN for a in axes):
             raise QlapError("give the simulated people with --human or --set human=..., not both")
@@ -240,7 +250,9 @@ def compare_command(
                 f"{outcome.ran} episode{'' if outcome.ran == 1 else 's'} run, "
                 f"{outcome.skipped} already done → {out_dir / RESULTS}"
             )
-            data = report.write_all(outcome.rows, out_dir, console, tune_by=tune_metric)
+            data = report.write_all(
+                outcome.rows, out_dir, console, tune_by=tune_metric, tune_on=split.text
+            )
     except KeyboardInterrupt:
         typer.echo(
             f"interrupted: finished episodes are saved in {out_dir / RESULTS}; "
@@ -264,6 +276,7 @@ def report_command(
         str, typer.Argument(help="The --out directory of a sweep, or of run/session folders.")
     ],
     tune_by: TuneByOpt = "nmse",
+    tune_on: TuneOnOpt = "reported",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Re-print a sweep's tables and redraw its figures from results.csv (finished or not);
@@ -274,22 +287,23 @@ def report_command(
     """
     from pathlib import Path
 
-    from qlap_cli.sweep import report, summary
+    from qlap_cli.sweep import report, summary, tuning
     from qlap_cli.sweep.lock import FolderLock
 
     out_dir = Path(directory)
     metric = summary.tune_metric(tune_by)
+    split = tuning.parse_split(tune_on).text
     rows = report.rows_from(out_dir, warn=print_warning)
     console = make_console(stderr=as_json)
     lock = FolderLock(out_dir)
     try:
         lock.acquire()
     except QlapError as err:  # a compare still writing there, or a folder we cannot write
-        data = report.write_all(rows, out_dir, console, files=False, tune_by=metric)
+        data = report.write_all(rows, out_dir, console, files=False, tune_by=metric, tune_on=split)
         print_warning(f"{err}; the tables are printed, summary.json and figures not redrawn")
     else:
         try:
-            data = report.write_all(rows, out_dir, console, tune_by=metric)
+            data = report.write_all(rows, out_dir, console, tune_by=metric, tune_on=split)
         finally:
             lock.release()
     if as_json:

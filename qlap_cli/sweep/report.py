@@ -116,8 +116,12 @@ def _print_robustness(data: dict[str, Any], console) -> None:
 def _print_tuned(data: dict[str, Any], console) -> None:
     from rich.table import Table
 
+    from qlap_cli.sweep import tuning
+
+    split = data["tune_on"]["split"]
     table = Table(
-        title=f"Each rule at its best setting by {data['tune_by']} (NMSE · replay regret · setting)"
+        title=f"Each rule at its setting chosen on {split} by {data['tune_by']} "
+        "(NMSE · replay regret · setting)"
     )
     table.add_column("scenario")
     for m in data["methods"]:
@@ -130,11 +134,15 @@ def _print_tuned(data: dict[str, Any], console) -> None:
             row.append(
                 "—"
                 if c is None
-                else f"{_cell(c)} · {_cell(c, 'replay_regret', 'replay_regret_sem')}\n"
+                else f"{_cell(c)} · {_cell(c, 'replay_regret', 'replay_regret_sem')} · "
                 + (c["overrides"] or "defaults")
             )
         table.add_row(summary.with_human(name, human, data), *row)
     console.print(table)
+    console.print(tuning.headline(data), highlight=False)
+    warning = tuning.unequal_budget(data)
+    if warning:
+        console.print(warning, style="yellow")
 
 
 def write_all(
@@ -144,9 +152,10 @@ def write_all(
     *,
     files: bool = True,
     tune_by: str = "nmse",
+    tune_on: str = "reported",
 ) -> dict[str, Any]:
     """Summary JSON, the figures (unless not ``files``) and the terminal tables."""
-    data = summary.summarise(rows, tune_by)
+    data = summary.summarise(rows, tune_by, tune_on)
     if files:
         outputs.write_json(out_dir / "summary.json", data)
         if data["ok"]:

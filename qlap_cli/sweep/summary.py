@@ -19,6 +19,7 @@ from typing import Any
 import numpy as np
 
 from qlap_cli.errors import QlapError
+from qlap_cli.sweep import tuning
 
 #: What "the best setting" of a rule may minimise (``--tune-by``).
 TUNE_METRICS = ("nmse", "replay_regret")
@@ -253,23 +254,6 @@ def _best(
     }
 
 
-def tuned(
-    cells: Sequence[dict[str, Any]], best: Sequence[dict[str, Any]], metric: str
-) -> list[dict[str, Any]]:
-    """Each method at its best setting by ``metric``, per scenario and simulated person (empty
-    when no method ran at more than one setting)."""
-    if len({(c["method"], c["overrides"]) for c in cells}) == len({c["method"] for c in cells}):
-        return []
-    chosen = {
-        (b["scenario"], b["human"], b["method"]): b["overrides"]
-        for b in best
-        if b["metric"] == metric and b["scenario"] is not None
-    }
-    return [
-        c for c in cells if chosen.get((c["scenario"], c["human"], c["method"])) == c["overrides"]
-    ]
-
-
 def with_human(name: str, human: str, data: dict[str, Any]) -> str:
     """A row's name, with its simulated person unless every row had the paper's expert."""
     return name if data.get("humans", ["expert"]) == ["expert"] else f"{name} · {human}"
@@ -282,8 +266,11 @@ def table_rows(data: dict[str, Any], group: str) -> list[tuple[str, str]]:
     return [(g, h) for g in data[f"{group}s"] for h in humans if (g, h) in present]
 
 
-def summarise(rows: Sequence[dict[str, Any]], tune_by: str = "nmse") -> dict[str, Any]:
-    """Counts and tables of ``rows``; NaN stands for a mean with no ok row (null in JSON)."""
+def summarise(
+    rows: Sequence[dict[str, Any]], tune_by: str = "nmse", tune_on: str = "reported"
+) -> dict[str, Any]:
+    """Counts and tables of ``rows``; NaN stands for a mean with no ok row (null in JSON).
+    ``tune_on`` is the split the tuned table's settings are chosen on (:mod:`.tuning`)."""
     rows = _with_overrides(rows)
     left = _left_out(rows)
     counts = left.get((), {"degraded": 0, "failed": 0})
@@ -306,5 +293,5 @@ def summarise(rows: Sequence[dict[str, Any]], tune_by: str = "nmse") -> dict[str
         "convergence": convergence(rows),
         "best": best,
         "tune_by": tune_by,
-        "tuned": tuned(cells, best, tune_by),
+        **tuning.tables(rows, cells, tune_by, tuning.parse_split(tune_on), by_scenario),
     }

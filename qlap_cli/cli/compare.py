@@ -51,7 +51,10 @@ def compare_command(
         typer.Option(
             "--utterances",
             help="'paper' (each scenario's own utterances: the paper's six in qlap's "
-            "scenarios) or a .txt/.yaml file of utterances.",
+            "scenarios), 'paraphrases' (ten fresh wordings of each of the paper's six "
+            "specificity levels, about the feature the scenario's corrections are about; "
+            "docs/experiments.md), or a file: .txt (one a line), a .yaml list, or a .yaml "
+            "paraphrase bank.",
         ),
     ] = "paper",
     seeds: Annotated[

@@ -10,10 +10,11 @@ resumed sweep re-runs what changed.
 
 from __future__ import annotations
 
+import functools
 import hashlib
 import itertools
 import json
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -35,13 +36,27 @@ def paper_seeds(n: int) -> list[int]:
     return [int(s) for s in np.random.RandomState(PAPER_SEED_BASE).randint(0, 10**9, n)]
 
 
-def read_utterances(spec: str) -> list[str] | None:
-    """``paper`` (``None``: each scenario's own list) or a file of utterances (text or YAML)."""
+#: What ``--utterances`` gives the grid: ``None`` (each scenario's own list), one list for every
+#: scenario, or a function from a scenario to its list (a paraphrase bank).
+Utterances = list[str] | Callable[[Any], list[str]] | None
+
+
+def read_utterances(spec: str) -> Utterances:
+    """``paper`` (``None``: each scenario's own list), ``paraphrases`` (the shipped bank,
+    rendered per scenario), or a file: a paraphrase bank (YAML with ``levels:``), a YAML list
+    or a text file of utterances, one a line."""
+    from qlap_cli import paraphrases
+
     if spec == "paper":
         return None
+    if spec == "paraphrases":
+        bank = paraphrases.shipped()
+        return functools.partial(paraphrases.utterances_for, bank)
     path = Path(spec)
     if not path.is_file():
-        raise QlapError(f"--utterances {spec}: no such file; pass 'paper' or a .txt/.yaml file")
+        raise QlapError(
+            f"--utterances {spec}: no such file; pass 'paper', 'paraphrases' or a .txt/.yaml file"
+        )
     try:
         text = path.read_text(encoding="utf-8")
     except UnicodeDecodeError as err:
@@ -57,8 +72,14 @@ def read_utterances(spec: str) -> list[str] | None:
         except (yaml.YAMLError, RecursionError) as err:
             detail = getattr(err, "problem", None) or err
             raise QlapError(f"--utterances {spec}: not valid YAML ({detail})") from None
+        if isinstance(data, dict) and "levels" in data:
+            bank = paraphrases.read_bank(text, f"--utterances {spec}")
+            return functools.partial(paraphrases.utterances_for, bank)
         if not isinstance(data, list) or not all(isinstance(u, str) and u.strip() for u in data):
-            raise QlapError(f"--utterances {spec}: must be a YAML list of non-empty strings")
+            raise QlapError(
+                f"--utterances {spec}: must be a YAML list of non-empty strings, or a "
+                "paraphrase bank (a mapping with levels:, as qlap_prompts/paraphrases.yaml)"
+            )
         items = [u.strip() for u in data]
     else:
         items = [line.strip() for line in text.splitlines() if line.strip()]
@@ -203,7 +224,7 @@ ROW_FORMAT = 2
 def plan(
     scenarios: Sequence[Any],
     methods: Sequence[Any],
-    utterances: list[str] | None,
+    utterances: Utterances,
     seeds: Sequence[int] | int,
     settings: SweepSettings | None = None,
     *,
@@ -227,7 +248,10 @@ def plan(
     jobs = []
     for scn in scenarios:
         codes: dict[tuple[str, str | None, str], str] = {}
-        words = utterances if utterances is not None else list(scn.utterances)
+        if callable(utterances):
+            words = utterances(scn)
+        else:
+            words = utterances if utterances is not None else list(scn.utterances)
         content = Path(scn.path).read_bytes() if scn.path else b""
         chosen = settings.backend or scn.llm.backend
         server = api_base or scn.llm.api_base or ""

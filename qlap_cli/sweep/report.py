@@ -235,7 +235,7 @@ def write_all(
 ) -> dict[str, Any]:
     """Summary JSON, the figures (unless not ``files``) and the terminal tables; the pairwise
     table compares every rule with ``against`` (default: the first rule)."""
-    data = summary.summarise(rows, tune_by, against, tune_on)
+    data = summary.summarise(rows, tune_by, against=against, tune_on=tune_on)
     if files:
         outputs.write_json(out_dir / "summary.json", data)
         if data["ok"]:

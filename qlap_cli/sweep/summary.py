@@ -518,6 +518,7 @@ def table_rows(data: dict[str, Any], group: str) -> list[tuple[str, str]]:
 def summarise(
     rows: Sequence[dict[str, Any]],
     tune_by: str = "nmse",
+    *,
     against: str | None = None,
     tune_on: str = "reported",
 ) -> dict[str, Any]:

@@ -62,7 +62,9 @@ def compare_command(
         typer.Option(
             "--seeds",
             min=1,
-            help="N seeds per scenario, from the scenario's seed: seed, seed+1, ... (default 1).",
+            help="N seeds per scenario, from the scenario's seed: seed, seed+1, ... (default 1). "
+            "In the paper's driving layouts seeds barely differ; add --set "
+            "simulation.layout=random for independent replicates (docs/experiments.md).",
         ),
     ] = None,
     seed_list: Annotated[
@@ -133,7 +135,8 @@ def compare_command(
         typer.Option(
             "--set",
             help="A grid axis over a scenario key for every rule, KEY=V1,V2,... "
-            "(e.g. learning.lr.phri=0.5,2 or episode.windows=[[8,17]],[[8,13]]); repeatable.",
+            "(e.g. learning.lr.phri=0.5,2, episode.windows=[[8,17]],[[8,13]] or "
+            "simulation.layout=random); repeatable.",
         ),
     ] = None,
     tune: Annotated[

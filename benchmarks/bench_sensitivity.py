@@ -109,7 +109,7 @@ def draw(results: dict[str, dict[str, list]], scenarios: list[str], path: Path) 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, axes = plt.subplots(1, len(results), figsize=(3.2 * len(results), 3.4), sharey=True)
+    fig, axes = plt.subplots(1, len(results), figsize=(3.2 * len(results), 3.8), sharey=True)
     for ax, (knob, per) in zip(axes, results.items(), strict=True):
         symbol, default = KNOBS[knob][1], KNOBS[knob][2]
         for s in scenarios:
@@ -137,9 +137,10 @@ def draw(results: dict[str, dict[str, list]], scenarios: list[str], path: Path) 
         ax.set_title(symbol)
         ax.grid(alpha=0.3)
     axes[0].set_ylabel("NMSE (mean ± SEM across utterances)")
-    axes[-1].legend(fontsize=8, loc="best")
+    handles, labels = axes[0].get_legend_handles_labels()
+    fig.legend(handles, labels, loc="lower center", ncol=len(labels), fontsize=9, frameon=False)
     fig.suptitle("QuickLAP sensitivity, one knob at a time (driving, mock backend)")
-    fig.tight_layout()
+    fig.tight_layout(rect=(0, 0.07, 1, 1))
     fig.savefig(path, dpi=120)
     plt.close(fig)
     print(f"drew {path}")

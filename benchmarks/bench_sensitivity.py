@@ -27,7 +27,6 @@ import numpy as np
 from readme_tables import ROOT, markdown_table, replace_table
 from sweeps import Sweep, run_compare
 
-DOCS = ROOT / "docs" / "experiments.md"
 SCENARIOS = [str(ROOT / "scenarios" / "driving" / f"{n}.yaml") for n in ("c", "cp", "cpc3", "cpc4")]
 #: Each knob's scenario key, symbol, the paper's default and the values swept (default included).
 KNOBS = {
@@ -177,8 +176,8 @@ def main() -> None:
     draw(results, scenarios, args.out / "sensitivity.png")
     if args.docs:
         draw(results, scenarios, ROOT / "docs" / "sensitivity.png")
-        replace_table("sensitivity", text, DOCS)
-        replace_table("sensitivity-finding", sentence, DOCS)
+        replace_table("sensitivity", text)
+        replace_table("sensitivity-finding", sentence)
 
 
 if __name__ == "__main__":

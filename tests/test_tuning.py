@@ -29,7 +29,7 @@ def row(scenario, seed, overrides, nmse, utterance="u", method="m"):
 
 
 def tuned(rows, split, metric="nmse"):
-    data = summary.summarise(rows, metric, split)
+    data = summary.summarise(rows, metric, tune_on=split)
     choices = {(c["scenario"], c["method"]): c for c in data["tuning"]}
     cells = {(c["scenario"], c["method"]): c for c in data["tuned"]}
     return data, choices, cells
@@ -135,7 +135,7 @@ def test_bad_splits_are_one_line(text, message):
 
 def test_a_split_the_rows_cannot_make_is_one_line():
     with pytest.raises(QlapError, match="scenario A has 3 seeds in these rows"):
-        summary.summarise(SEEDED, "nmse", "seeds:3")
+        summary.summarise(SEEDED, "nmse", tune_on="seeds:3")
     with pytest.raises(QlapError, match="give --seeds more than 2"):
         tuning.check_split(tuning.Split("seeds", 2), 4, 2)
     with pytest.raises(QlapError, match="needs at least two scenarios"):

@@ -54,6 +54,7 @@ nav:
       - Simulated people: humans.md
       - Metrics: metrics.md
       - Parameter sweeps: sweeps.md
+      - Experiments that can carry a claim: experiments.md
       - Ray clusters: ray.md
       - A 100 000-episode sweep: scale.md
       - Scenario files: scenarios.md

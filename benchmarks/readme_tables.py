@@ -35,6 +35,8 @@ TABLES: dict[str, Path] = {
     "robosuite-two_block_uniform": DOCS / "robosuite.md",  # bench_robosuite_grid.py
     "robosuite-two_block_long": DOCS / "robosuite.md",  # bench_robosuite_grid.py
     "performance": DOCS / "performance.md",  # performance_table.py
+    "sensitivity": DOCS / "experiments.md",  # bench_sensitivity.py
+    "sensitivity-finding": DOCS / "experiments.md",  # bench_sensitivity.py
 }
 
 

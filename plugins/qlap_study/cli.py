@@ -117,7 +117,17 @@ def play_command(
         joystick_axes=joystick_axes,
     )
     out_dir = play.session_folder(out, scn.name, upd.name)
-    data = play.run_block(scn, upd, lm, options, out_dir, seed=seed, label=upd.name)
+    from qlap_study.events import EVENTS, interrupts_as_keyboard
+
+    try:
+        with interrupts_as_keyboard():
+            data = play.run_block(scn, upd, lm, options, out_dir, seed=seed, label=upd.name)
+    except KeyboardInterrupt:
+        typer.echo(
+            f"interrupted: what happened so far is kept in {out_dir / EVENTS} (marked aborted)",
+            err=True,
+        )
+        raise typer.Exit(130) from None
     if as_json:
         echo_json(data)
     else:

@@ -38,6 +38,7 @@ class KeyboardDevice:
     in half a second, so a tap nudges and a hold steers hard."""
 
     deadzone = 0.0
+    name = "keyboard"
 
     def __init__(
         self, held: Callable[[], Mapping[str, float]], clock: Callable[[], float] = time.monotonic
@@ -105,6 +106,7 @@ class JoystickDevice:
     def __init__(self, joystick: Any, mapping: Mapping[str, AxisSource]) -> None:
         self.joystick = joystick
         self.mapping = dict(mapping)
+        self.name = f"joystick: {joystick.get_name()}"
         count = joystick.get_numaxes()
         for name, source in self.mapping.items():
             if source.index >= count:
@@ -137,6 +139,7 @@ class SpaceMouseDevice:
     """
 
     deadzone = 0.05
+    name = "spacemouse"
 
     def __init__(self, mouse: Any) -> None:
         self.mouse = mouse

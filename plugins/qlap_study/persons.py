@@ -93,6 +93,11 @@ class LivePerson:
             entry["correction"] = index + 1
         return " ".join(e["text"] for e in entries) or None
 
+    def continue_after(self, corrections: int) -> None:
+        """A resumed session: the first ``corrections`` were replayed, so the person's next
+        correction is number ``corrections + 1``."""
+        self._started = corrections
+
     # -- words ---------------------------------------------------------------------------
 
     def _begin(self) -> None:

@@ -51,17 +51,24 @@ class InputSpec:
 
 
 class Watched:
-    """Wraps a person for the session: logs their controls, times the robot's pauses and
-    keeps the window (if any) up to date."""
+    """Wraps a person for the session: logs their controls, takeovers and releases, times
+    the robot's pauses, writes each update to the event log and keeps the window (if any)
+    up to date."""
 
     def __init__(self, person: Person, log: SessionLog, window: Any | None = None) -> None:
         self.person = person
         self.log = log
         self.window = window
         self._thinking_since = 0.0
+        self._driving = False
+        self._last_step = 0
 
     def act(self, step: int, world: Any) -> np.ndarray | None:
+        self._last_step = step
         control = self.person.act(step, world)
+        if (control is not None) != self._driving:
+            self._driving = control is not None
+            self.log.journal.write("takeover" if self._driving else "release", step)
         if control is not None:
             self.log.acted(step, control, getattr(self.person, "last_raw", None))
         return control
@@ -79,8 +86,35 @@ class Watched:
             self.window.show(moment)
 
     def updated(self, update: runner.Update) -> None:
-        self.log.paused(update.correction.index + 1, time.perf_counter() - self._thinking_since)
+        number = update.correction.index + 1
+        self.log.paused(number, time.perf_counter() - self._thinking_since)
         self.log.update_in_progress = None
+        corr = update.correction
+        journal = self.log.journal
+        if update.interpretation is not None or update.fallback is not None:
+            interp = {k: v for k, v in (update.interpretation or {}).items() if k != "trace"}
+            journal.write("interpretation", self._last_step, update=number, **interp,
+                          fallback=update.fallback)  # fmt: skip
+        journal.write(
+            "update",
+            self._last_step,
+            update=number,
+            steps=[corr.start, corr.end],
+            update_step=corr.end + 1,
+            words=corr.words,
+            utterances=[
+                {k: u[k] for k in ("step", "text", "source")}
+                for u in self.log.utterances
+                if u["correction"] == number
+            ],
+            dphi=corr.dphi,
+            before=update.before,
+            after=update.after,
+            effective_dtheta=update.after - update.before,
+        )
+        check = getattr(self.person, "check", None)
+        if check is not None:
+            check(corr.index, update.after)
         if self.window is not None:
             self.window.learned(update)
 
@@ -96,12 +130,21 @@ def play(
     seed: int | None = None,
     window: Any | None = None,
     progress: Any | None = None,
+    resume: Any | None = None,
 ) -> runner.RunResult:
-    """Run one episode with ``person`` correcting; ``log`` collects their side of it."""
-    timed = TimedBackend(backend, log) if backend is not None else None
-    watched = Watched(person, log, window)
+    """Run one episode with ``person`` correcting; ``log`` collects their side of it.
+    ``resume`` (:class:`qlap_study.resume.Resume`): replay an aborted attempt up to its last
+    completed correction first."""
     if window is not None:
         window.start(scn, domain)
+    if resume is not None:
+        from qlap_study.resume import ReplayedBackend, ResumingPerson
+
+        person = ResumingPerson(person, resume, log, window)
+        if resume.replies or backend is not None:
+            backend = ReplayedBackend(backend, resume.replies)
+    timed = TimedBackend(backend, log) if backend is not None else None
+    watched = Watched(person, log, window)
     return runner.run(
         scn,
         domain,
@@ -153,13 +196,20 @@ def run_block(
     window: Any | None = None,
     domain: Any | None = None,
     extra: Mapping[str, Any] | None = None,
+    resume: Any | None = None,
 ) -> dict[str, Any]:
     """One session from start to folder: build the person for ``options`` (and a window,
     unless headless or given one, which then stays open), run it, write ``out``.
-    ``label`` is what the window calls the method (the study hides the real name)."""
+    ``label`` is what the window calls the method (the study hides the real name).
+
+    Everything is written to ``out/events.jsonl`` as it happens. Ctrl-C or SIGTERM writes
+    an ``aborted`` event and re-raises ``KeyboardInterrupt``; an earlier unfinished attempt
+    in ``out`` is kept as ``aborted-N.events.jsonl``. ``resume`` continues such an attempt
+    from its last completed correction (see :mod:`qlap_study.resume`)."""
     from qlap_cli import assemble
     from qlap_cli.progress import EpisodeProgress
-    from qlap_study.session import check_new_folder, write_session
+    from qlap_study.events import EVENTS, EventLog, Terminated, keep_aborted
+    from qlap_study.session import check_new_folder, provenance, write_session
 
     check_new_folder(out)
     spec = options.input
@@ -181,21 +231,47 @@ def run_block(
         from qlap_study.window import Window
 
         window = Window(title=f"qlap play · {scn.title or scn.name}", speed=options.speed)
+    outer_journal = getattr(window, "journal", None)
     try:
         if window is not None:
             window.prepare(scn, label)
         dom = domain if domain is not None else assemble.domain(scn)
         person = _person(spec, scn, dom, log, options, window, speech)
-        if window is None:
-            with EpisodeProgress(scn.episode.steps, f"{scn.name} {updater.name}") as advance:
-                result = play(scn, dom, updater, backend, person, log, seed=seed, progress=advance)
-        else:
-            result = play(scn, dom, updater, backend, person, log, seed=seed, window=window)
+        keep_aborted(out)
+        stage = (extra or {}).get("study", {}).get("stage")
+        log.journal = EventLog(out / EVENTS, **({"stage": stage} if stage else {}))
+        if window is not None:
+            window.journal = log.journal
+        about = provenance(options, scn, updater.name, label, log.device, extra)
+        log.journal.write("start", None, **about,
+                          resumed_from=None if resume is None else resume.source.name)  # fmt: skip
+        try:
+            if window is None:
+                with EpisodeProgress(scn.episode.steps, f"{scn.name} {updater.name}") as advance:
+                    result = play(scn, dom, updater, backend, person, log, seed=seed,
+                                  progress=advance, resume=resume)  # fmt: skip
+            else:
+                result = play(scn, dom, updater, backend, person, log, seed=seed, window=window,
+                              resume=resume)  # fmt: skip
+        except KeyboardInterrupt as err:
+            signal_name = "SIGTERM" if isinstance(err, Terminated) else "SIGINT"
+            log.journal.write("aborted", None, signal=signal_name)
+            raise
+        extra = {"label": label, **(extra or {}), "provenance": about}
+        if resume is not None:
+            extra["resumed_from"] = {
+                "events": resume.source.name,
+                "corrections": resume.corrections,
+            }
+        data = write_session(out, result, log, extra)
+        log.journal.write("finished", None, status=data["status"], nmse=data["nmse"])
+        return data
     finally:
+        log.journal.close()
+        if window is not None:
+            window.journal = outer_journal
         if own_window:
             window.close()
-    extra = {"label": label, **(extra or {})}
-    return write_session(out, result, log, extra)
 
 
 def _person(
@@ -213,12 +289,14 @@ def _person(
         from qlap_study.script import ScriptedPerson, read_script
 
         script = read_script(spec.path, scn.episode.steps, SIZES.get(scn.domain))
+        log.device = f"script {spec.path}"
         return ScriptedPerson(script, log)
     from qlap_study.devices import open_device
     from qlap_study.persons import LivePerson
 
     controls = control_map(scn.domain, dom)
     device = open_device(spec.kind, dom, window, options.joystick_axes)
+    log.device = getattr(device, "name", spec.kind)
     return LivePerson(
         device,
         controls,

@@ -21,8 +21,9 @@ from typing import Any
 import numpy as np
 
 from qlap_cli.backends import LanguageBackend, StageResult
-from qlap_cli.errors import QlapError
+from qlap_cli.errors import BackendError, QlapError
 from qlap_cli.interpretation import InterpretationRequest
+from qlap_study.events import EventLog
 
 SESSION = "session.json"
 TRACE = "trace.csv"
@@ -43,6 +44,9 @@ class SessionLog:
     pauses: list[dict[str, Any]] = field(default_factory=list)
     events: list[dict[str, Any]] = field(default_factory=list)
     update_in_progress: int | None = None
+    #: the append-only ``events.jsonl`` every record also goes to, as it happens
+    journal: EventLog = field(default_factory=lambda: EventLog(None))
+    device: str = ""  # what the person corrects with (a joystick's name, a script's path)
 
     def heard(
         self,
@@ -63,6 +67,7 @@ class SessionLog:
         if transcription_s is not None:
             entry["transcription_s"] = round(transcription_s, 4)
         self.utterances.append(entry)
+        self.journal.write("words", step, text=text, source=source, audio=audio)
         return entry
 
     def acted(self, step: int, control: np.ndarray, raw: Mapping[str, float] | None = None) -> None:
@@ -70,12 +75,14 @@ class SessionLog:
         if raw is not None:
             entry["raw"] = {k: round(float(v), 6) for k, v in raw.items()}
         self.controls.append(entry)
+        self.journal.write("control", step, control=entry["control"], raw=entry.get("raw"))
 
     def paused(self, update: int, seconds: float) -> None:
         self.pauses.append({"update": update, "seconds": round(seconds, 4)})
 
     def event(self, step: int, what: str) -> None:
         self.events.append({"step": step, "event": what})
+        self.journal.write("note", step, text=what)
 
     def as_dict(self) -> dict[str, Any]:
         return {
@@ -100,16 +107,24 @@ class TimedBackend(LanguageBackend):
 
     def _timed(self, stage: str, call: Any, *args: Any) -> Any:
         started = time.perf_counter()
+        reply: dict[str, Any] = {}
         try:
-            return call(*args)
+            result = call(*args)
+            if isinstance(result, StageResult):
+                reply["values"] = dict(result.values)
+            return result
+        except BackendError as err:
+            reply["error"] = str(err)
+            raise
         finally:
-            self.log.language_calls.append(
-                {
-                    "update": self.log.update_in_progress,
-                    "stage": stage,
-                    "seconds": round(time.perf_counter() - started, 4),
-                }
-            )
+            call_record = {
+                "update": self.log.update_in_progress,
+                "stage": stage,
+                "seconds": round(time.perf_counter() - started, 4),
+            }
+            self.log.language_calls.append(call_record)
+            # The reply goes to the event log so that a resumed block replays it exactly.
+            self.log.journal.write("language", None, **call_record, **reply)
 
     def attend(self, request: InterpretationRequest) -> StageResult:
         return self._timed("attention", self.backend.attend, request)
@@ -126,6 +141,42 @@ class TimedBackend(LanguageBackend):
 
     def transcribe(self, path: Path) -> str:
         return self._timed("transcription", self.backend.transcribe, path)
+
+
+def provenance(
+    options: Any,
+    scn: Any,
+    method: str,
+    label: str,
+    device: str,
+    extra: Mapping[str, Any] | None = None,
+) -> dict[str, Any]:
+    """What every data file of a session carries: the software, when, the plan (by hash),
+    the device and the input settings."""
+    from qlap_cli import __version__
+    from qlap_study.events import iso_now
+
+    study = dict((extra or {}).get("study", {}))
+    return {
+        "qlap_version": __version__,
+        "started": iso_now(),
+        "scenario": scn.name,
+        "method": method,
+        "label": label,
+        "plan": study.get("plan"),
+        "plan_sha256": study.get("plan_sha256"),
+        "participant": study.get("participant"),
+        "device": device,
+        "input": {
+            "input": str(options.input),
+            "speech": options.speech,
+            "grace_s": options.grace_s,
+            "words_wait_s": options.words_wait_s,
+            "speed": options.speed,
+            "joystick_axes": options.joystick_axes,
+            "headless": options.headless,
+        },
+    }
 
 
 def check_new_folder(out: Path, flag: str = "--out") -> None:

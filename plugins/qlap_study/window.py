@@ -12,11 +12,12 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
 from collections.abc import Callable
 from typing import Any
 
-from qlap_cli.errors import MissingExtraError
+from qlap_cli.errors import MissingExtraError, QlapError
 from qlap_study.devices import KEY_DIRECTIONS
 
 SIZE = (1280, 720)
@@ -49,8 +50,23 @@ class Window:
         except ImportError:
             raise MissingExtraError("qlap play's window", "pygame", "play") from None
         self.pg = pygame
+        self.journal: Any = None  # the event log of whatever runs now (screens, keys)
+        self.show_weights = True  # some protocols must not show the learned weights
         # Not pygame.init(): the mixer is never used and its audio probing only spams stderr.
+        no_display = QlapError(
+            "no display to open the window on (DISPLAY is not set); run it on the "
+            "lab computer's desktop, or use --headless with --input script:FILE"
+        )
+        linux_without_display = sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        )
+        if linux_without_display and not os.environ.get("SDL_VIDEODRIVER"):
+            raise no_display
         pygame.display.init()
+        driver = pygame.display.get_driver()
+        if driver in ("offscreen", "dummy") and os.environ.get("SDL_VIDEODRIVER") != driver:
+            pygame.display.quit()
+            raise no_display
         pygame.font.init()
         self.screen = pygame.display.set_mode(size)
         pygame.display.set_caption(title)
@@ -180,10 +196,23 @@ class Window:
     # -- modal moments (the robot stands still) -------------------------------------------
 
     def announce(self, title: str, text: str) -> None:
-        """A message over the window until the person presses Enter."""
+        """A message over the window until the person presses Enter. Esc never skips it
+        (an Esc that ended the session before must not swallow the next message)."""
+        self.quit_requested = self.fast_forward = False
+        self.held.clear()
+        self._log("screen", title=title, text=text)
         self._modal(lambda: self._overlay(title, text, "Press Enter to begin"), lambda: False,
                     enter_ends=True)  # fmt: skip
         self._clock_restart()
+
+    def notice(self, title: str, text: str) -> None:
+        """A message that stays over the window while the person is elsewhere (e.g. the
+        questionnaire in the terminal); nothing to press."""
+        self._log("screen", title=title, text=text)
+        self._close_scene()
+        self.moment = self.scn = None
+        self.pump()
+        self._overlay(title, text, "")
 
     def wait_for_words(self, seconds: float, number: int) -> None:
         """After correction ``number``: wait up to ``seconds`` for words (typing stops the
@@ -236,7 +265,13 @@ class Window:
             if pressed != self._talking:
                 self._talk(pressed)
 
+    def _log(self, event: str, **fields: Any) -> None:
+        if self.journal is not None:
+            step = self.moment.step if self.moment is not None else None
+            self.journal.write(event, step, **fields)
+
     def _key_down(self, name: str) -> None:
+        self._log("key", key=name, typing=self._typing is not None)
         if self._typing is not None:
             if name in ("return", "enter"):
                 text, self._typing = self._typing, None
@@ -252,7 +287,8 @@ class Window:
                 self._typing = self._typing[:-1]
             return
         if name == "escape":
-            self._end()
+            if not getattr(self, "_enter_ends", False):
+                self._end()
         elif name in ("return", "enter"):
             if getattr(self, "_enter_ends", False):
                 self._entered = True
@@ -358,8 +394,12 @@ class Window:
             # Watching shows the behaviour, never the weights behind it (the study's target).
             self._text("Nothing to do: watch the robot. Enter skips ahead.", (x0, 176), "mid")
             return
-        y = self._bars(x0, 176, width)
-        y = self._understood(x0, y + 12, width)
+        if self.show_weights:
+            y = self._bars(x0, 176, width)
+            self._understood(x0, y + 12, width)
+        else:
+            self._text("The robot learns from how you drive and what you say.", (x0, 176),
+                       "small", DIM)  # fmt: skip
         self._words_box(x0, width)
 
     def _bars(self, x0: int, y: int, width: int) -> int:

@@ -1,5 +1,6 @@
 """`qlap study`: counterbalancing, a two-block plan end to end from scripts, the report."""
 
+import hashlib
 import json
 
 import pytest
@@ -8,7 +9,13 @@ from study_helpers import short_scenario, write_script
 from typer.testing import CliRunner
 
 from qlap_cli.cli import app
-from qlap_study.study.counterbalance import assign, balanced_latin_square, participant_number
+from qlap_study.study.counterbalance import (
+    assign,
+    balanced_latin_square,
+    design,
+    normalise_participant,
+    participant_number,
+)
 from qlap_study.study.plan import load_plan
 
 runner = CliRunner()
@@ -30,17 +37,42 @@ def test_balanced_latin_squares_are_williams_designs():
         assert len(set(follows.values())) == 1 and len(follows) == n * (n - 1)
 
 
-def test_rotate_pairs_every_condition_with_every_scenario():
-    pairs = [(a.condition, a.scenario) for p in range(1, 19) for a in assign(3, p)]
-    assert {pair: pairs.count(pair) for pair in set(pairs)} == {
-        (c, s): 6 for c in range(3) for s in range(3)
-    }
-    assert [(a.block, a.condition, a.scenario) for a in assign(3, 7)] == [
-        (1, 0, 1),
-        (2, 1, 2),
-        (3, 2, 0),
+def test_six_participants_of_the_shipped_plan_meet_every_method_in_every_scenario_twice():
+    plan = load_plan("driving_nonexpert")
+    blocks = [
+        (plan.conditions[a.condition], plan.scenarios[a.scenario].stem, a.block)
+        for number in range(1, 7)
+        for a in assign(len(plan.conditions), number, plan.pairing)
     ]
-    assert [a.scenario for a in assign(3, 7, "fixed")] == [0, 1, 2]
+    pairs = [(m, s) for m, s, _ in blocks]
+    assert {pair: pairs.count(pair) for pair in set(pairs)} == {
+        (m, s): 2 for m in plan.conditions for s in ("cp", "cpc3", "cpc4")
+    }
+    # Scenario order is balanced like method order: each scenario twice in each position.
+    places = [(s, b) for _, s, b in blocks]
+    assert {p: places.count(p) for p in set(places)} == {
+        (s, b): 2 for s in ("cp", "cpc3", "cpc4") for b in (1, 2, 3)
+    }
+    # The condition orders are still the six rows of the Williams square.
+    assert [[a.condition for a in assign(3, n)] for n in range(1, 7)] == balanced_latin_square(3)
+    assert [(a.condition, a.scenario) for a in assign(3, 2)] == [(1, 2), (2, 0), (0, 1)]
+    assert assign(3, 7) == assign(3, 1)  # the cycle is six participants
+
+
+@pytest.mark.parametrize("n", [2, 4, 5, 6])
+def test_every_cycle_balances_conditions_with_scenarios(n):
+    d = design(n)
+    pairs = [pair for row in d.rows for pair in row]
+    counts = {pair: pairs.count(pair) for pair in set(pairs)}
+    assert len(counts) == n * n and len(set(counts.values())) == 1
+    # 5 conditions: a 10-row cycle; 2, 4 and 6 have no orthogonal mate, so rows × n.
+    assert d.cycle == {2: 4, 4: 16, 5: 10, 6: 36}[n]
+    assert [(c, c) for c in range(n)] == sorted(design(n, "fixed").rows[0])
+
+
+@pytest.mark.parametrize("text", ["P01", "p01", "P1", "p1", "P001"])
+def test_participant_ids_have_one_spelling(text):
+    assert normalise_participant(text) == "P01"
 
 
 @pytest.mark.parametrize(
@@ -125,9 +157,20 @@ def test_a_rerun_resumes_and_only_asks_what_is_missing(tmp_path):
     interrupted = study(plan, "P01", folder, out, ["5"])
     assert interrupted.exit_code == 1
     assert interrupted.stderr.startswith("error: the questionnaire was not finished;")
-    again = study(plan, "P01", folder, out, ["5", "3", "", "6", "2", "", "1"])
+    # The answer given before the interruption is kept and not asked again.
+    again = study(plan, "P01", folder, out, ["3", "", "6", "2", "", "1"])
     assert again.exit_code == 0, again.output
     assert again.stdout.count("already done, skipped") == 2
+    assert "The robot understood me. [1-7]" not in again.stdout.split("Algorithm 2")[0]
+    answers = json.loads((out / "P01" / "questionnaire.json").read_text())
+    assert answers["likert"] == {"1": [5, 3], "2": [6, 2]} and answers["ranking"] == [1, 2]
+    assert answers["plan_sha256"] == hashlib.sha256(plan.read_bytes()).hexdigest()
+    logged = [json.loads(line) for line in (out / "P01" / "events.jsonl").read_text().splitlines()]
+    answered = [e for e in logged if e["event"] == "answer"]
+    assert [e["key"] for e in answered] == [
+        "likert/1/0", "likert/1/1", "notes/1", "likert/2/0", "likert/2/1", "notes/2", "rank/0"
+    ]  # fmt: skip
+    assert all(e["response_s"] >= 0 and e["time"].endswith("+00:00") for e in answered)
 
 
 @pytest.mark.parametrize(
@@ -167,3 +210,56 @@ def test_the_shipped_nonexpert_plan_mirrors_the_paper():
     assert plan.questionnaire.scale == 7 and len(plan.questionnaire.items) == 8
     assert sum(i.negative for i in plan.questionnaire.items) == 3
     assert plan.stages == ("demonstration", "observation")
+
+
+def test_an_interrupted_block_keeps_its_attempt_and_resumes_after_its_last_correction(
+    tmp_path, monkeypatch
+):
+    from qlap_study import script
+
+    plan, folder = plan_file(tmp_path), scripts(tmp_path)
+    answers = ["5", "3", "", "6", "2", "", "1"]
+    whole = study(plan, "P02", folder, tmp_path / "whole", answers)  # quicklap first
+    assert whole.exit_code == 0, whole.output
+    act = script.ScriptedPerson.act
+
+    def ctrl_c_at_step_43(self, step, world):
+        if step == 43:  # in the middle of the second correction (steps 40-45)
+            raise KeyboardInterrupt
+        return act(self, step, world)
+
+    monkeypatch.setattr(script.ScriptedPerson, "act", ctrl_c_at_step_43)
+    out = tmp_path / "out"
+    first = study(plan, "p2", folder, out, answers)
+    assert first.exit_code == 130
+    assert "interrupted: everything so far is kept" in first.stderr
+    block = out / "P02" / "block-1"
+    assert not (block / "session.json").exists()
+    events = [json.loads(line) for line in (block / "events.jsonl").read_text().splitlines()]
+    kinds = [e["event"] for e in events]
+    assert kinds[0] == "start" and kinds[-1] == "aborted" and kinds.count("update") == 1
+    assert {"takeover", "release", "words", "language", "interpretation"} <= set(kinds)
+    assert events[-1]["signal"] == "SIGINT"
+
+    monkeypatch.setattr(script.ScriptedPerson, "act", act)
+    again = study(plan, "P2", folder, out, answers)
+    assert again.exit_code == 0, again.output
+    assert "block-1: the interrupted attempt is kept as aborted-1.events.jsonl" in again.stdout
+    assert "block-1: continuing after correction 1" in again.stdout
+    kept = [
+        json.loads(line) for line in (block / "aborted-1.events.jsonl").read_text().splitlines()
+    ]
+    assert [e["event"] for e in kept] == kinds  # the aborted attempt, untouched
+    resumed = json.loads((block / "session.json").read_text())
+    reference = json.loads((tmp_path / "whole" / "P02" / "block-1" / "session.json").read_text())
+    # The replayed first correction and the live rest give the same weights, bit for bit.
+    assert resumed["weights_per_update"] == reference["weights_per_update"]
+    assert resumed["final_weights"] == reference["final_weights"]
+    assert [u["text"] for u in resumed["utterances"]] == ["Avoid the cone.", "Avoid the cone."]
+    assert resumed["resumed_from"] == {"events": "aborted-1.events.jsonl", "corrections": 1}
+    assert resumed["study"]["aborted_attempts"] == ["aborted-1.events.jsonl"]
+    log = [json.loads(line) for line in (block / "events.jsonl").read_text().splitlines()]
+    assert [e["event"] for e in log].count("resumed") == 1 and log[-1]["event"] == "finished"
+    assert not any(e["event"] == "resume_mismatch" for e in log)
+    assert (out / "P02" / "block-2" / "session.json").is_file()
+    assert (out / "P02" / "questionnaire.json").is_file()

@@ -20,6 +20,7 @@ from qlap_cli.cli.common import (
     user_errors,
 )
 from qlap_study.cli import JoystickAxesOpt
+from qlap_study.events import interrupts_as_keyboard
 
 
 @user_errors
@@ -58,6 +59,13 @@ def study_run_command(
     cache: CacheOpt = None,
     no_cache: NoCacheOpt = False,
     offline: OfflineOpt = False,
+    hide_weights: Annotated[
+        bool,
+        typer.Option(
+            "--hide-weights",
+            help="Do not show θ or what the robot understood (also `show_weights: false`).",
+        ),
+    ] = False,
 ) -> None:
     """Run one participant through a study plan: familiarisation, the counterbalanced
     blocks (demonstration, corrections, learned behaviour) and the closing questionnaire.
@@ -90,22 +98,40 @@ def study_run_command(
     if not headless:
         from qlap_study.window import Window
 
-        window = Window(title=f"qlap study · {plan.title}")
+        # The title names nothing that tells the participant which method is which.
+        window = Window(title="Study session")
+        window.show_weights = plan.show_weights and not hide_weights
+
+    def check_device() -> None:
+        if window is not None and spec.kind == "joystick":
+            from qlap_study.devices import open_device
+
+            open_device("joystick", None, window, options.joystick_axes)
+
     try:
-        folder = protocol.run_participant(
-            plan,
-            participant,
-            Path(out or Path("study-results") / plan.name),
-            options,
-            lm,
-            ask=terminal_ask,
-            say=lambda text: console.print(text, markup=False),
-            window=window,
+        with interrupts_as_keyboard():
+            folder = protocol.run_participant(
+                plan,
+                participant,
+                Path(out or Path("study-results") / plan.name),
+                options,
+                lm,
+                ask=terminal_ask,
+                say=lambda text: console.print(text, markup=False),
+                window=window,
+                check_device=check_device,
+            )
+    except KeyboardInterrupt:
+        typer.echo(
+            f"interrupted: everything so far is kept (events.jsonl in {participant}'s folder); "
+            "run the same command again to continue",
+            err=True,
         )
+        raise typer.Exit(130) from None
     finally:
         if window is not None:
             window.close()
-    console.print(f"{participant} done: everything is saved in {folder}", markup=False)
+    console.print(f"{folder.name} done: everything is saved in {folder}", markup=False)
 
 
 @user_errors

@@ -3,6 +3,7 @@ stages and questionnaire. YAML in, a validated :class:`StudyPlan` out, one-line 
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,10 @@ TOP_KEYS = (
     "stages",
     "instructions",
     "questionnaire",
+    "welcome",
+    "consent",
+    "resume",
+    "show_weights",
 )
 FAMILIARISATION_KEYS = ("scenario", "method", "instructions")
 STAGES = ("demonstration", "observation")
@@ -38,6 +43,7 @@ INSTRUCTION_KEYS = ("demonstration", "corrections", "observation")
 QUESTIONNAIRE_KEYS = ("scale", "items", "ranking", "notes")
 ITEM_KEYS = ("construct", "text", "negative")
 PAIRINGS = ("rotate", "fixed")
+RESUMES = ("continue", "restart")
 
 DEFAULT_INSTRUCTIONS = {
     "demonstration": "Watch: this is how the robot should behave. Teach it to do this.",
@@ -88,6 +94,15 @@ class StudyPlan:
     stages: tuple[str, ...]
     instructions: dict[str, str]
     questionnaire: Questionnaire
+    welcome: str = ""
+    consent: str = ""
+    resume: str = "continue"  # an interrupted block: continue from its last correction
+    show_weights: bool = True  # θ and what the robot understood, in the window
+    sha256: str = ""  # of the plan file's bytes, in every data file
+
+    @property
+    def short_hash(self) -> str:
+        return self.sha256[:12]
 
 
 def resolve_plan_path(spec: str | Path) -> Path:
@@ -169,6 +184,11 @@ def load_plan(spec: str | Path) -> StudyPlan:
         stages=tuple(s for s in STAGES if r.boolean(stages.get(s, True), f"stages.{s}")),
         instructions=instructions,
         questionnaire=_questionnaire(r, top.get("questionnaire", {})),
+        welcome=r.string(top.get("welcome", ""), "welcome"),
+        consent=r.string(top.get("consent", ""), "consent"),
+        resume=r.choice(top.get("resume", "continue"), "resume", RESUMES),
+        show_weights=r.boolean(top.get("show_weights", True), "show_weights"),
+        sha256=hashlib.sha256(path.read_bytes()).hexdigest(),
     )
 
 

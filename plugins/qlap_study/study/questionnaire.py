@@ -3,6 +3,7 @@ names stay hidden), optional notes, and a forced-choice ranking without ties."""
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable, Mapping, Sequence
 from typing import Any
 
@@ -27,15 +28,42 @@ def terminal_ask(prompt: str, choices: Sequence[str] | None) -> str:
         return click.prompt(prompt, type=click.Choice(list(choices)), show_choices=False)
     except click.exceptions.Abort:
         raise QlapError(
-            "the questionnaire was not finished; the blocks are saved, so rerun the same "
-            "command to answer it"
+            "the questionnaire was not finished; the blocks and the answers given so far are "
+            "saved, so rerun the same command to answer the rest"
         ) from None
 
 
+#: ``record(key, prompt, answer, seconds)``: one answer, saved the moment it is given.
+Record = Callable[[str, str, Any, float], None]
+
+
 def ask_all(
-    q: Questionnaire, codes: Sequence[int], ask: Ask, say: Callable[[str], None]
+    q: Questionnaire,
+    codes: Sequence[int],
+    ask: Ask,
+    say: Callable[[str], None],
+    *,
+    answered: Mapping[str, Any] | None = None,
+    record: Record | None = None,
 ) -> dict[str, Any]:
-    """Every answer of one participant, keyed by algorithm code."""
+    """Every answer of one participant, keyed by algorithm code. Each answer goes to
+    ``record`` as soon as it is given, with its response time; answers in ``answered``
+    (by key: ``likert/CODE/ITEM``, ``notes/CODE``, ``rank/PLACE``, from an interrupted
+    attempt) are not asked again."""
+    answered = dict(answered or {})
+    times: dict[str, float] = {}
+
+    def one(key: str, prompt: str, choices: Sequence[str] | None) -> str:
+        if key in answered and (choices is None or str(answered[key]) in choices):
+            return str(answered[key])
+        started = time.monotonic()
+        value = ask(prompt, choices)
+        seconds = round(time.monotonic() - started, 3)
+        times[key] = seconds
+        if record is not None:
+            record(key, prompt.strip(), value, seconds)
+        return value
+
     scale = [str(i) for i in range(1, q.scale + 1)]
     answers: dict[str, Any] = {"scale": q.scale, "items": [], "likert": {}, "notes": {}}
     answers["items"] = [
@@ -47,22 +75,26 @@ def ask_all(
         if q.items:
             say(f"Algorithm {code}")
             answers["likert"][str(code)] = [
-                int(ask(f"  {item.text} [1-{q.scale}]", scale)) for item in q.items
+                int(one(f"likert/{code}/{i}", f"  {item.text} [1-{q.scale}]", scale))
+                for i, item in enumerate(q.items)
             ]
         if q.notes:
-            answers["notes"][str(code)] = ask(f"  Notes on algorithm {code} (optional)", None)
+            answers["notes"][str(code)] = one(
+                f"notes/{code}", f"  Notes on algorithm {code} (optional)", None
+            )
     if q.ranking:
         say(f"Rank the algorithms by the codes {', '.join(map(str, codes))}; no ties.")
         left = [str(c) for c in codes]
         ranking = []
         for place in range(len(codes) - 1):
             label = _place(place, len(codes))
-            pick = ask(f"  {label} [{'/'.join(left)}]", left)
+            pick = one(f"rank/{place}", f"  {label} [{'/'.join(left)}]", left)
             ranking.append(int(pick))
             left.remove(pick)
         ranking.append(int(left[0]))
         say(f"  Least preferred: {left[0]}")
         answers["ranking"] = ranking
+    answers["response_s"] = times
     return answers
 
 

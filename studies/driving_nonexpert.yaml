@@ -1,6 +1,14 @@
 schema_version: 1
 name: driving_nonexpert
 title: "Non-expert driving study (QuickLAP, Sec. VI-B)"
+# What the participant sees first; the window title shows none of this (only "Study session").
+welcome: >-
+  Welcome, and thank you for taking part. You will teach a robot car how to drive, by taking
+  over when it does something you do not like and by telling it why. There are no right or
+  wrong answers: we are testing the robot, not you.
+consent: >-
+  You have signed the consent form. You can take a break or stop at any time without giving
+  a reason: just tell the experimenter. Press Enter when you are ready to begin.
 description: >-
   The paper's within-subjects study with non-experts (N = 15 there): a steering wheel with
   pedals, spoken words transcribed by Whisper, three blocks per participant, each pairing one
@@ -22,8 +30,8 @@ familiarisation:
   scenario: driving/c
   method: phri
   instructions: >-
-    Practice: drive the car yourself whenever you like, to get a feel for the wheel and the
-    pedals. Nothing here is scored. Press Esc when you are comfortable.
+    Practice: drive the car yourself whenever you like, with {controls}, to get a feel for
+    them. Nothing here is scored. Press Esc when you are comfortable.
 conditions: [phri, language-only, quicklap]
 scenarios: [driving/cp, driving/cpc3, driving/cpc4]
 pairing: rotate
@@ -34,10 +42,11 @@ instructions:
   demonstration: >-
     Watch: this is how we want the car to drive. Afterwards, teach the robot car to drive
     like this.
+  # {controls} and {say_why} are filled in from the input actually used (a wheel and
+  # speech here; the keyboard and typing under --input keyboard --no-speech).
   corrections: >-
     The robot car now drives on its own. Whenever it does something you do not want, take
-    over with the wheel and pedals, and say out loud why (hold Space, or the wheel's first
-    button, while you speak). It learns from both.
+    over with {controls}, and {say_why}. It learns from both.
   observation: >-
     Watch how the car drives with what it learned from you.
 questionnaire:

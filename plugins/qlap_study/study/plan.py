@@ -47,10 +47,52 @@ RESUMES = ("continue", "restart")
 
 DEFAULT_INSTRUCTIONS = {
     "demonstration": "Watch: this is how the robot should behave. Teach it to do this.",
-    "corrections": "Take over whenever the robot does something you do not want, and say "
-    "or type why. It learns from both.",
+    "corrections": "Whenever the robot does something you do not want, take over with "
+    "{controls}, and {say_why}. It learns from both.",
     "observation": "Watch what the robot learned from you.",
 }
+FAMILIARISATION_TEXT = (
+    "Practice: drive the robot yourself with {controls} to get a feel for them. Nothing here "
+    "is scored. Press Esc when you are comfortable."
+)
+#: What instructions may say about the input, filled in from the session's actual settings.
+PLACEHOLDERS = ("controls", "say_why")
+
+
+def input_phrases(kind: str, speech: bool, domain: str) -> dict[str, str]:
+    """``{controls}`` and ``{say_why}`` for an input: what the participant will really use."""
+    controls = {
+        "keyboard": "the arrow keys (Left and Right steer, Up speeds up, Down slows down)"
+        if domain == "driving"
+        else "the arrow keys (they move the arm; R and F lift and lower it)",
+        "joystick": "the wheel and pedals" if domain == "driving" else "the joystick",
+        "spacemouse": "the SpaceMouse (push it the way the arm should move)",
+        "script": "the controls",
+    }[kind]
+    if speech:
+        button = " (or the wheel's first button)" if kind == "joystick" else ""
+        say_why = f"hold Space{button} while you say out loud why"
+    else:
+        say_why = "press Enter, type why, and press Enter again"
+    return {"controls": controls, "say_why": say_why}
+
+
+def fill_instructions(text: str, kind: str, speech: bool, domain: str) -> str:
+    """``text`` with its placeholders filled in (see :data:`PLACEHOLDERS`)."""
+    return text.format_map(input_phrases(kind, speech, domain))
+
+
+def _check_placeholders(text: str, where: str, error: Any) -> str:
+    import string
+
+    try:
+        fields = [(name, spec, conv) for _, name, spec, conv in string.Formatter().parse(text)]
+    except ValueError as err:
+        raise error(where, f"{err}; write {{{{ and }}}} for literal braces") from None
+    for name, spec, conv in fields:
+        if name is not None and (name not in PLACEHOLDERS or spec or conv):
+            raise error(where, f"unknown placeholder {{{name}}}; use {{controls}} or {{say_why}}")
+    return text
 
 
 @dataclass(frozen=True)
@@ -156,14 +198,16 @@ def load_plan(spec: str | Path) -> StudyPlan:
             _scenario(path, r.string(r.required(f, "scenario", "familiarisation"),
                       "familiarisation.scenario"), "familiarisation.scenario", error),
             method,
-            r.string(f.get("instructions", "Practise: get a feel for the controls."),
-                     "familiarisation.instructions"),
+            _check_placeholders(r.string(f.get("instructions", FAMILIARISATION_TEXT),
+                     "familiarisation.instructions"), "familiarisation.instructions", error),
         )  # fmt: skip
     stages = r.mapping(top.get("stages", {}), "stages", STAGES)
     given = r.mapping(top.get("instructions", {}), "instructions", INSTRUCTION_KEYS)
     instructions = {
-        k: r.string(given.get(k, v), f"instructions.{k}") for k, v in DEFAULT_INSTRUCTIONS.items()
-    }
+        k: _check_placeholders(r.string(given.get(k, v), f"instructions.{k}"),
+                               f"instructions.{k}", error)
+        for k, v in DEFAULT_INSTRUCTIONS.items()
+    }  # fmt: skip
     return StudyPlan(
         path=path,
         name=r.string(r.required(top, "name"), "name"),

@@ -37,7 +37,7 @@ from qlap_study.study.counterbalance import (
     normalise_participant,
     participant_number,
 )
-from qlap_study.study.plan import StudyPlan
+from qlap_study.study.plan import StudyPlan, fill_instructions
 from qlap_study.study.questionnaire import Ask, ask_all
 
 PARTICIPANT = "participant.json"
@@ -198,15 +198,19 @@ def _run(
             say(f"{name}: the interrupted attempt is kept as {kept.name}")
             if plan.resume == "continue":
                 resume = resuming.from_events(kept, read_events(kept))
+        block_options = dataclasses.replace(options, input=scripts.get(name, options.input))
+
+        def instructions(text: str) -> str:
+            kind = block_options.input.kind
+            return fill_instructions(text, kind, block_options.speech, scn.domain)
+
         if resume is not None:
             say(f"{name}: continuing after correction {resume.corrections}")
         elif block and window is not None and "demonstration" in plan.stages:
-            tell(plan.instructions["demonstration"], heading)
+            tell(instructions(plan.instructions["demonstration"]), heading)
             play.watch(window, scn, dom, scn.demonstrator, "Demonstration")
-        instructions = plan.familiarisation.instructions if not block else plan.instructions[
-            "corrections"]  # fmt: skip
-        tell(instructions, heading)
-        block_options = dataclasses.replace(options, input=scripts.get(name, options.input))
+        practice = plan.familiarisation.instructions if plan.familiarisation else ""
+        tell(instructions(practice if not block else plan.instructions["corrections"]), heading)
         study = {"plan": plan.name, "plan_sha256": plan.sha256, "participant": participant,
                  "stage": name, **block,
                  "aborted_attempts": [p.name for p in aborted_attempts(target)]}  # fmt: skip
@@ -217,7 +221,7 @@ def _run(
         if window is not None:
             window.journal = journal
         if block and window is not None and "observation" in plan.stages:
-            tell(plan.instructions["observation"], heading)
+            tell(instructions(plan.instructions["observation"]), heading)
             learned = [data["final_weights"][n] for n in scn.feature_names]
             play.watch(window, scn, dom, learned, f"{label}: what it learned")
     answers_path = folder / QUESTIONNAIRE

@@ -191,7 +191,9 @@ class _PlanOrCommand(TyperGroup):
 study_app = typer.Typer(
     cls=_PlanOrCommand,
     help="A user study: `qlap study PLAN.yaml --participant ID` runs one participant's "
-    "session; `qlap study report DIR` tabulates all participants.",
+    "session; `qlap study plan PLAN.yaml --show` shows the counterbalancing and who has each "
+    "order; `qlap study report DIR` tabulates all participants; `qlap study export DIR` "
+    "writes tidy CSVs.",
     no_args_is_help=True,
 )
 
@@ -203,4 +205,6 @@ def add_commands(app: typer.Typer) -> None:
     app.command("replay")(replay_command)
     study_app.command("run")(commands.study_run_command)
     study_app.command("report")(commands.study_report_command)
+    study_app.command("plan")(commands.study_plan_command)
+    study_app.command("export")(commands.study_export_command)
     app.add_typer(study_app, name="study")

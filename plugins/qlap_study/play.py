@@ -264,6 +264,9 @@ def run_block(
                 "corrections": resume.corrections,
             }
         data = write_session(out, result, log, extra)
+        from qlap_study.study.export import write_beside
+
+        write_beside(out, data)
         log.journal.write("finished", None, status=data["status"], nmse=data["nmse"])
         return data
     finally:

@@ -119,10 +119,11 @@ class ResumingPerson:
         if self.window is not None:
             self.window.fast_forward = False
             n = self.resume.corrections
+            learned = "your first correction" if n == 1 else f"your first {n} corrections"
             self.window.announce(
                 "Continuing where you stopped",
-                f"The robot has learned from your first {n} correction{'s' if n > 1 else ''} "
-                "again. Go on teaching it from here.",
+                f"The robot has learned from {learned} again. Go on teaching it from here.",
+                footer="Press Enter to go on",
             )
 
 

@@ -195,22 +195,22 @@ class Window:
 
     # -- modal moments (the robot stands still) -------------------------------------------
 
-    def announce(self, title: str, text: str) -> None:
+    def announce(self, title: str, text: str, footer: str = "Press Enter to begin") -> None:
         """A message over the window until the person presses Enter. Esc never skips it
         (an Esc that ended the session before must not swallow the next message)."""
         self.quit_requested = self.fast_forward = False
         self.held.clear()
         self._log("screen", title=title, text=text)
-        self._modal(lambda: self._overlay(title, text, "Press Enter to begin"), lambda: False,
+        self._modal(lambda: self._overlay(title, text, footer), lambda: False,
                     enter_ends=True)  # fmt: skip
         self._clock_restart()
 
     def notice(self, title: str, text: str) -> None:
         """A message that stays over the window while the person is elsewhere (e.g. the
         questionnaire in the terminal); nothing to press."""
-        self._log("screen", title=title, text=text)
         self._close_scene()
         self.moment = self.scn = None
+        self._log("screen", title=title, text=text)
         self.pump()
         self._overlay(title, text, "")
 

@@ -2,6 +2,7 @@
 
 import hashlib
 import json
+import sys
 
 import pytest
 import yaml
@@ -263,3 +264,110 @@ def test_an_interrupted_block_keeps_its_attempt_and_resumes_after_its_last_corre
     assert not any(e["event"] == "resume_mismatch" for e in log)
     assert (out / "P02" / "block-2" / "session.json").is_file()
     assert (out / "P02" / "questionnaire.json").is_file()
+
+
+def test_the_same_participant_in_any_spelling_is_one_and_another_id_with_their_number_is_refused(
+    tmp_path,
+):
+    plan, folder, out = plan_file(tmp_path), scripts(tmp_path), tmp_path / "out"
+    answers = ["5", "3", "", "6", "2", "", "1"]
+    assert study(plan, "p1", folder, out, answers).exit_code == 0
+    again = study(plan, "P01", folder, out, [])
+    assert again.exit_code == 0 and again.stdout.count("already done, skipped") == 2
+    assert sorted(p.name for p in out.iterdir()) == ["P01"]
+    other = study(plan, "S1", folder, out, [])
+    assert other.exit_code == 1
+    assert other.stderr == (
+        f"error: --participant S1: P01 in {out / 'P01'} already has number 1; "
+        "give each participant their own number\n"
+    )
+
+
+def test_plan_show_counts_participants_per_order_row_and_names_the_incomplete(tmp_path):
+    plan, folder, out = plan_file(tmp_path), scripts(tmp_path), tmp_path / "out"
+    assert study(plan, "P01", folder, out, ["5", "3", "", "6", "2", "", "1"]).exit_code == 0
+    assert study(plan, "P05", folder, out, ["5"]).exit_code == 1  # questionnaire unfinished
+    shown = runner.invoke(app, ["study", "plan", str(plan), "--out", str(out), "--json"])
+    assert shown.exit_code == 0, shown.output
+    rows = json.loads(shown.stdout)["rows"]
+    assert len(rows) == 4  # two conditions: no orthogonal mate, so 2 rows × 2 shifts
+    assert rows[0]["participants"] == ["P01", "P05"] and rows[0]["complete"] == 1
+    assert rows[0]["incomplete"] == {"P05": ["questionnaire"]}
+    assert [r["participants"] for r in rows[1:]] == [[], [], []]
+    assert [b["method"] for b in rows[0]["blocks"]] == ["phri", "quicklap"]
+    table = runner.invoke(app, ["study", "plan", str(plan), "--out", str(out), "--show"])
+    assert "P05: questionnaire" in table.stdout and "2 participants in" in table.stdout
+
+
+def test_export_writes_tidy_csvs_with_provenance(tmp_path):
+    import csv
+
+    plan, folder, out = plan_file(tmp_path), scripts(tmp_path), tmp_path / "out"
+    assert study(plan, "P01", folder, out, ["5", "3", "jerky", "6", "2", "", "2"]).exit_code == 0
+    result = runner.invoke(app, ["study", "export", str(out)])
+    assert result.exit_code == 0, result.output
+
+    def read(name):
+        with (out / "export" / name).open() as f:
+            return list(csv.DictReader(f))
+
+    answers, blocks, corrections = read("answers.csv"), read("blocks.csv"), read("corrections.csv")
+    sha = hashlib.sha256(plan.read_bytes()).hexdigest()
+    likert = [a for a in answers if a["kind"] == "likert"]
+    assert [(a["code"], a["method"], a["answer"], a["scored"]) for a in likert] == [
+        ("1", "phri", "5", "5"), ("1", "phri", "3", "5"),
+        ("2", "quicklap", "6", "6"), ("2", "quicklap", "2", "6"),
+    ]  # fmt: skip
+    assert [a["text"] for a in answers if a["kind"] == "note"] == ["jerky", ""]
+    ranks = [(a["code"], a["place"], a["answer"]) for a in answers if a["kind"] == "rank"]
+    assert ranks == [("2", "1", "2"), ("1", "2", "1")]
+    assert all(float(a["response_s"]) >= 0 for a in likert)
+    assert [(b["block"], b["method"], b["corrections"]) for b in blocks] == [
+        ("1", "phri", "2"), ("2", "quicklap", "2")
+    ]  # fmt: skip
+    assert [b["rank_score"] for b in blocks] == ["1", "2"]
+    assert len(corrections) == 4
+    assert [c["words"] for c in corrections] == ["Avoid the cone."] * 2 + [
+        "Steer clear of the cone."
+    ] * 2
+    for row in (*answers, *blocks, *corrections):
+        assert row["plan_sha256"] == sha and row["qlap_version"] == "0.1.0"
+    for row in (*blocks, *corrections):
+        assert row["session_started"].endswith("+00:00") and row["device"].startswith("script")
+    session = json.loads((out / "P01" / "block-1" / "session.json").read_text())
+    first = corrections[0]
+    for i, name in enumerate(session["features"]):
+        expected = session["weights_per_update"][0][i] - session["weights_initial"][name]
+        assert float(first[f"dtheta_{name}"]) == expected
+        assert float(first[f"dphi_{name}"]) == session["dphi_per_update"][0][i]
+    # The same rows are beside each session, and the answers beside the questionnaire.
+    assert (out / "P01" / "block-1" / "corrections.csv").read_text().count("\n") == 3
+    assert (out / "P01" / "answers.csv").read_text().count("\n") == 1 + len(answers)
+
+
+def test_sigterm_is_handled_as_ctrl_c():
+    import os
+    import signal
+    import time
+
+    from qlap_study.events import Terminated, interrupts_as_keyboard
+
+    before = signal.getsignal(signal.SIGTERM)
+    with pytest.raises(Terminated), interrupts_as_keyboard():
+        os.kill(os.getpid(), signal.SIGTERM)
+        time.sleep(5)  # the handler interrupts this at once
+    assert signal.getsignal(signal.SIGTERM) == before
+
+
+@pytest.mark.skipif(not sys.platform.startswith("linux"), reason="DISPLAY is X11/Wayland")
+def test_no_display_is_one_line(monkeypatch, tmp_path):
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    monkeypatch.delenv("SDL_VIDEODRIVER", raising=False)
+    plan = plan_file(tmp_path)
+    result = runner.invoke(app, ["study", str(plan), "-p", "P1", "--out", str(tmp_path / "o")])
+    assert result.exit_code == 1
+    assert result.stderr == (
+        "error: no display to open the window on (DISPLAY is not set); run it on the lab "
+        "computer's desktop, or use --headless with --input script:FILE\n"
+    )

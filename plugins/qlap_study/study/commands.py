@@ -135,6 +135,83 @@ def study_run_command(
 
 
 @user_errors
+def study_plan_command(
+    plan_file: Annotated[str, typer.Argument(metavar="PLAN.yaml", help="The study plan.")],
+    show: Annotated[
+        bool, typer.Option("--show", help="Print every order row and who has it.")
+    ] = False,
+    out: Annotated[
+        str | None,
+        typer.Option(
+            "--out",
+            help="Study folder to count participants in (default: study-results/<plan name>).",
+        ),
+    ] = None,
+    as_json: Annotated[bool, typer.Option("--json", help="Print the rows as JSON.")] = False,
+) -> None:
+    """Check a plan and show its counterbalancing: each order row's blocks (rule and
+    scenario), how many participants have it, how many finished, and what the others lack.
+    (The experimenter's view: it names the rules.)"""
+    from rich.table import Table
+
+    from qlap_study.study import protocol
+    from qlap_study.study.plan import load_plan
+
+    plan = load_plan(plan_file)
+    folder = Path(out or Path("study-results") / plan.name)
+    rows = protocol.order_table(plan, folder if folder.is_dir() else None)
+    if as_json:
+        echo_json({"plan": plan.name, "plan_sha256": plan.sha256, "rows": rows})
+        return
+    console = make_console()
+    people = sum(len(r["participants"]) for r in rows)
+    console.print(
+        f"{plan.path}: ok · {len(plan.conditions)} conditions · pairing {plan.pairing} · "
+        f"a cycle of {len(rows)} participants balances every (rule, scenario) pair · "
+        f"{people} participant{'' if people == 1 else 's'} in {folder}",
+        markup=False,
+    )
+    if not show:
+        return
+    table = Table(title=f"Order rows of {plan.name} (participant number n takes row "
+                  f"(n − 1) mod {len(rows)} + 1)")  # fmt: skip
+    table.add_column("row", justify="right")
+    for j in range(len(plan.conditions)):
+        table.add_column(f"block {j + 1}")
+    for column in ("participants", "complete", "incomplete"):
+        table.add_column(column, justify="right" if column == "complete" else "left")
+    for r in rows:
+        incomplete = "; ".join(f"{p}: {', '.join(m)}" for p, m in r["incomplete"].items())
+        table.add_row(
+            str(r["row"]),
+            *(f"{b['method']} · {b['scenario']}" for b in r["blocks"]),
+            str(len(r["participants"])),
+            str(r["complete"]),
+            incomplete or "—",
+        )
+    console.print(table)
+
+
+@user_errors
+def study_export_command(
+    directory: Annotated[str, typer.Argument(help="The study folder (qlap study --out).")],
+    to: Annotated[
+        str | None, typer.Option("--to", help="Where the CSVs go (default: DIR/export).")
+    ] = None,
+) -> None:
+    """Tidy CSVs for R or pandas: answers.csv (one row per questionnaire answer, with its
+    response time), blocks.csv (one row per block) and corrections.csv (one row per
+    correction: ΔΦ, words, interpretation, effective Δθ)."""
+    from qlap_study.study import export
+
+    folder = Path(directory)
+    dest = Path(to) if to else folder / "export"
+    counts = export.write(folder, dest)
+    for name, n in counts.items():
+        make_console().print(f"wrote {dest / name} ({n} rows)", markup=False)
+
+
+@user_errors
 def study_report_command(
     directory: Annotated[str, typer.Argument(help="The study folder (qlap study --out).")],
     as_json: Annotated[bool, typer.Option("--json", help="Print study_summary.json.")] = False,

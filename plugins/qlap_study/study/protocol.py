@@ -159,20 +159,20 @@ def _run(
 ) -> None:
     from qlap_study import resume as resuming
 
-    def tell(text: str, title: str) -> None:
+    def tell(text: str, title: str, footer: str = "Press Enter to begin") -> None:
         say(text)
         if window is not None:
-            window.announce(title, text)
+            window.announce(title, text, footer)
         else:
             journal.write("screen", None, title=title, text=text)
 
     if returning:
-        tell("Welcome back: we go on where you stopped.", "Welcome back")
+        tell("Welcome back: we go on where you stopped.", "Welcome back", "Press Enter to go on")
     else:
         if plan.welcome:
-            tell(plan.welcome, "Welcome")
+            tell(plan.welcome, "Welcome", "Press Enter to go on")
         if plan.consent:
-            tell(plan.consent, "Before we start")
+            tell(plan.consent, "Before we start", "Press Enter to go on")
     steps: list[tuple[str, Any, Any, str, dict[str, Any]]] = []
     if plan.familiarisation is not None:
         fam = plan.familiarisation
@@ -200,9 +200,10 @@ def _run(
                 resume = resuming.from_events(kept, read_events(kept))
         block_options = dataclasses.replace(options, input=scripts.get(name, options.input))
 
-        def instructions(text: str) -> str:
-            kind = block_options.input.kind
-            return fill_instructions(text, kind, block_options.speech, scn.domain)
+        phrases = (block_options.input.kind, block_options.speech, scn.domain)
+
+        def instructions(text: str, phrases: tuple[str, bool, str] = phrases) -> str:
+            return fill_instructions(text, *phrases)
 
         if resume is not None:
             say(f"{name}: continuing after correction {resume.corrections}")
@@ -253,6 +254,9 @@ def _run(
         finished=journal.write("questionnaire_done", None)["time"],
     )
     outputs.write_json(answers_path, answers)
+    from qlap_study.study import export
+
+    export.write_answers_beside(folder)
 
 
 def _version() -> str:
@@ -275,3 +279,43 @@ def _scripts(spec: play.InputSpec, plan: StudyPlan) -> dict[str, play.InputSpec]
         raise QlapError(f"--input script:{spec.path}: has no {', '.join(missing)}; "
                         "give one script per stage")  # fmt: skip
     return {n: play.InputSpec("script", p) for n, p in found.items()}
+
+
+def order_table(plan: StudyPlan, out_root: Path | None) -> list[dict[str, Any]]:
+    """The counterbalancing cycle, one entry per order row: its blocks (method, scenario)
+    and, from ``out_root``, the participants with that row, which finished and what the
+    others still lack."""
+    n = len(plan.conditions)
+    cycle = design(n, plan.pairing)
+    found: dict[int, list[dict[str, Any]]] = {}
+    for saved in sorted(out_root.glob(f"*/{PARTICIPANT}")) if out_root is not None else ():
+        try:
+            person = json.loads(saved.read_text(encoding="utf-8"))
+            number = int(person["number"])
+        except (OSError, json.JSONDecodeError, KeyError, TypeError, ValueError):
+            continue
+        missing = [
+            block_name(b["block"])
+            for b in person.get("blocks", [])
+            if not (saved.parent / block_name(b["block"]) / SESSION).is_file()
+        ]
+        if not (saved.parent / QUESTIONNAIRE).is_file():
+            missing.append("questionnaire")
+        entry = {"participant": person.get("participant", saved.parent.name), "missing": missing}
+        found.setdefault(cycle.row_of(number), []).append(entry)
+    rows = []
+    for r, pairs in enumerate(cycle.rows):
+        people = found.get(r, [])
+        rows.append(
+            {
+                "row": r + 1,
+                "blocks": [
+                    {"method": plan.conditions[c], "scenario": plan.scenarios[s].stem}
+                    for c, s in pairs
+                ],
+                "participants": [p["participant"] for p in people],
+                "complete": sum(not p["missing"] for p in people),
+                "incomplete": {p["participant"]: p["missing"] for p in people if p["missing"]},
+            }
+        )
+    return rows

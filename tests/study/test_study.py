@@ -151,6 +151,31 @@ def test_a_two_block_plan_runs_end_to_end_and_reports(tmp_path):
     assert rows["quicklap"]["rank"] == {"mean": 2.0, "sem": 0.0, "n": 2}
     assert rows["phri"]["rank"]["mean"] == 1.0 and rows["phri"]["replay_regret"] is None
     assert (out / "study.png").stat().st_size > 10_000 and (out / "study_summary.json").is_file()
+    import csv
+
+    with (out / "study_summary.csv").open() as f:
+        table = {r["method"]: r for r in csv.DictReader(f)}
+    assert table["phri"]["construct_understandability_mean"] == "6.0"
+    assert table["quicklap"]["rank_mean"] == "2.0" and table["quicklap"]["rank_n"] == "2"
+    assert table["phri"]["caveat"].startswith("N = 2: fewer than 8 participants")
+
+
+def test_a_test_on_few_participants_carries_a_caveat():
+    from qlap_study.study.report import _friedman, caveat
+
+    assert caveat(8) is None
+    records = [
+        {"participant": p, "method": m, "rank": r}
+        for p, ranks in (("P01", (3, 2, 1)), ("P02", (3, 1, 2)), ("P03", (2, 3, 1)))
+        for m, r in zip(("a", "b", "c"), ranks, strict=True)
+    ]
+    test = _friedman(records, ["a", "b", "c"], ["P01", "P02", "P03"], "rank")
+    # Rank sums 8, 6, 4: χ² = 12 / (n k (k + 1)) · Σ R² − 3 n (k + 1) = 116 / 3 − 36 = 8 / 3.
+    assert test["participants"] == 3 and test["statistic"] == pytest.approx(8 / 3)
+    assert test["caveat"] == (
+        "N = 3: fewer than 8 participants, so this is a pilot; read the p-value as "
+        "descriptive, not as evidence"
+    )
 
 
 def test_a_rerun_resumes_and_only_asks_what_is_missing(tmp_path):

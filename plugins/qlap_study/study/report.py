@@ -24,7 +24,21 @@ from qlap_study.study.protocol import PARTICIPANT, QUESTIONNAIRE, block_name
 from qlap_study.study.questionnaire import construct_scores, rank_score
 
 SUMMARY = "study_summary.json"
+SUMMARY_CSV = "study_summary.csv"
 FIGURE = "study.png"
+#: Below this many participants a test's p-value is no evidence (Friedman's χ² approximation
+#: is poor, and power is tiny); the report says so beside it.
+FEW_PARTICIPANTS = 8
+
+
+def caveat(n: int) -> str | None:
+    """What to say beside a result over ``n`` participants, ``None`` when nothing."""
+    if n >= FEW_PARTICIPANTS:
+        return None
+    return (
+        f"N = {n}: fewer than {FEW_PARTICIPANTS} participants, so this is a pilot; "
+        "read the p-value as descriptive, not as evidence"
+    )
 
 
 def collect(folder: Path) -> list[dict[str, Any]]:
@@ -121,7 +135,12 @@ def _friedman(
     stat, p_value = friedmanchisquare(*columns)
     if not np.isfinite(stat):
         return None
-    return {"statistic": float(stat), "p": float(p_value), "participants": len(complete)}
+    return {
+        "statistic": float(stat),
+        "p": float(p_value),
+        "participants": len(complete),
+        "caveat": caveat(len(complete)),
+    }
 
 
 def _cell(stat: Mapping[str, Any] | None, digits: int = 4) -> str:
@@ -153,9 +172,11 @@ def print_summary(summary: Mapping[str, Any], console: Any) -> None:
         if test is not None:
             console.print(
                 f"Friedman test on {key}: χ² = {test['statistic']:.3f}, p = {test['p']:.4f} "
-                f"({test['participants']} participants)",
+                f"(N = {test['participants']} participants)",
                 markup=False,
             )
+            if test.get("caveat"):
+                console.print(f"  caveat: {test['caveat']}", markup=False)
     blocks = Table(title="Blocks by participant")
     for column in ("participant", "block", "method", "scenario", "corrections", "NMSE", "rank"):
         blocks.add_column(column)
@@ -172,8 +193,30 @@ def print_summary(summary: Mapping[str, Any], console: Any) -> None:
     console.print(blocks)
 
 
+def summary_rows(summary: Mapping[str, Any]) -> list[dict[str, Any]]:
+    """``study_summary.csv``: one row per method, mean, SEM and n of every measure."""
+    from qlap_cli import __version__
+
+    rows = []
+    n = len(summary["participants"])
+    for row in summary["per_method"]:
+        out: dict[str, Any] = {"method": row["method"], "blocks": row["participants"],
+                               "participants_in_study": n}  # fmt: skip
+        measures = {"nmse": row["nmse"], "replay_regret": row["replay_regret"], "rank": row["rank"]}
+        for c in summary["constructs"]:
+            measures[f"construct_{c}"] = row["constructs"][c]
+        for name, stat in measures.items():
+            for part in ("mean", "sem", "n"):
+                out[f"{name}_{part}"] = "" if stat is None else stat[part]
+        out["caveat"] = caveat(n) or ""
+        out["qlap_version"] = __version__
+        rows.append(out)
+    return rows
+
+
 def write(summary: Mapping[str, Any], folder: Path) -> None:
     outputs.write_json(folder / SUMMARY, summary)
+    outputs.atomic_write_text(folder / SUMMARY_CSV, outputs.csv_text(summary_rows(summary)))
     _figure(summary, folder / FIGURE)
 
 
@@ -187,9 +230,10 @@ def _figure(summary: Mapping[str, Any], path: Path) -> None:
     rows = summary["per_method"]
     methods = [r["method"] for r in rows]
     constructs = summary["constructs"]
-    fig, axes = plt.subplots(
-        1, 3, figsize=(12, 3.8), gridspec_kw={"width_ratios": [max(len(constructs), 1) * 1.4, 1, 1]}
-    )
+    # Constructs across the top, ranking and NMSE side by side below: every title has room.
+    fig = plt.figure(figsize=(11, 7.8), layout="constrained")
+    grid = fig.add_gridspec(2, 2, height_ratios=[1, 1])
+    axes = [fig.add_subplot(grid[0, :]), fig.add_subplot(grid[1, 0]), fig.add_subplot(grid[1, 1])]
     colours = plt.rcParams["axes.prop_cycle"].by_key()["color"]
 
     def bars(ax: Any, x: np.ndarray, stats: list, width: float, offset: float, **kw: Any) -> None:
@@ -208,7 +252,7 @@ def _figure(summary: Mapping[str, Any], path: Path) -> None:
     ax.set_ylim(0, summary["scale"] or 7)
     ax.set_title("(a) self-reported constructs (higher is better)")
     if constructs:
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=9, loc="upper left", bbox_to_anchor=(1.01, 1.0), frameon=False)
     for ax, key, title in (
         (axes[1], "rank", f"(b) ranking ({len(methods)} = most preferred)"),
         (axes[2], "nmse", "(c) NMSE (lower is better)"),
@@ -222,8 +266,11 @@ def _figure(summary: Mapping[str, Any], path: Path) -> None:
     axes[1].yaxis.get_major_locator().set_params(integer=True)
     for ax in axes:
         ax.grid(axis="y", alpha=0.3)
-    fig.suptitle(f"{len(summary['participants'])} participants · error bars: SEM", fontsize=10)
-    fig.tight_layout()
+    n = len(summary["participants"])
+    heading = f"N = {n} participant{'' if n == 1 else 's'} · error bars: SEM"
+    warning = caveat(n)
+    fig.suptitle(heading + (f"\n{warning}" if warning else ""), fontsize=10,
+                 color="black" if warning is None else "#a33")  # fmt: skip
     tmp = path.with_name(f".{path.name}.tmp.png")
     fig.savefig(tmp, dpi=120)
     plt.close(fig)

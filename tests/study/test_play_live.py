@@ -371,3 +371,84 @@ def test_speech_without_portaudio_or_a_microphone_is_one_line(
     with pytest.raises(QlapError) as err:
         speech.PushToTalk.open(Whisper(), tmp_path)
     assert str(err.value).startswith(message)
+
+
+def _study_plan(tmp_path):
+    import yaml
+
+    scenario = short_scenario(tmp_path, steps=40)
+    plan = tmp_path / "plan.yaml"
+    raw = {
+        "name": "keys",
+        "title": "Keyboard check (QuickLAP)",
+        "welcome": "Welcome.",
+        "familiarisation": {"scenario": scenario.name, "method": "phri"},
+        "conditions": ["phri", "quicklap"],
+        "scenarios": [scenario.name, scenario.name],
+        "stages": {"demonstration": False, "observation": False},
+        "questionnaire": {"items": [{"construct": "u", "text": "It understood me."}]},
+    }
+    plan.write_text(yaml.safe_dump(raw))
+    return plan
+
+
+@pytest.fixture
+def screens(monkeypatch):
+    """Every announcement (title, text), answered with Esc and then Enter; whether Enter
+    (and not the Esc) ended it."""
+    from qlap_study.window import Window
+
+    announce = Window.announce
+    shown = []
+
+    def esc_then_enter(self, title, text, footer="Press Enter to begin"):
+        pygame.event.post(key("escape"))
+        pygame.event.post(key("return"))
+        announce(self, title, text, footer)
+        shown.append((title, text, self._entered))
+
+    monkeypatch.setattr(Window, "announce", esc_then_enter)
+    return shown
+
+
+def test_a_keyboard_study_says_keyboard_and_esc_never_skips_an_announcement(
+    tmp_path, schedule, screens
+):
+    schedule({5: [key("escape")]})  # every session ends with Esc at step 5
+    out = tmp_path / "out"
+    result = runner.invoke(
+        app,
+        ["study", str(_study_plan(tmp_path)), "-p", "P01", "--input", "keyboard",
+         "--no-speech", "--out", str(out)],
+        input="4\n\n5\n\n1\n",
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert [(title, entered) for title, _, entered in screens] == [
+        ("Welcome", True),
+        ("Familiarisation", True),
+        ("Block 1 of 2", True),  # right after the practice ended with Esc
+        ("Block 2 of 2", True),
+    ]
+    practice, corrections = screens[1][1], screens[2][1]
+    assert "the arrow keys" in practice and "Space" not in practice
+    assert corrections == (
+        "Whenever the robot does something you do not want, take over with the arrow keys "
+        "(Left and Right steer, Up speeds up, Down slows down), and press Enter, type why, and "
+        "press Enter again. It learns from both."
+    )
+    logged = [json.loads(line) for line in (out / "P01" / "events.jsonl").read_text().splitlines()]
+    titles = [e["title"] for e in logged if e["event"] == "screen"]
+    assert titles[-1] == "Thank you! Now the questions"  # what the window shows meanwhile
+    assert {"key": "escape", "typing": False} in [
+        {k: e[k] for k in ("key", "typing")} for e in logged if e["event"] == "key"
+    ]
+
+
+def test_a_missing_joystick_is_reported_before_the_first_screen(tmp_path, dummy_display, screens):
+    result = runner.invoke(
+        app, ["study", str(_study_plan(tmp_path)), "-p", "P01", "--input", "joystick",
+              "--out", str(tmp_path / "out")],
+    )  # fmt: skip
+    assert result.exit_code == 1
+    assert result.stderr.startswith("error: --input joystick: no joystick or wheel is connected")
+    assert screens == []

@@ -7,12 +7,18 @@ Every input device reports :class:`Axes` in [-1, 1] from the person's point of v
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 
 from qlap_cli.errors import QlapError
+
+#: Live steering at full deflection (rad/s): 0.5 turns the car ~29° a second.
+LIVE_STEER_RATE = 0.5
+#: How far from the road's direction a live driver may point the car (rad, 30°).
+MAX_TURN = math.radians(30)
 
 
 @dataclass(frozen=True)
@@ -39,23 +45,37 @@ class ControlMap(Protocol):
 class DrivingControls:
     """Driving: ``[acceleration, heading rate]``.
 
-    Full forward/back is ± the planner's control bound; full right turns at ``steer_rate``
-    (heading grows to the left, hence the minus). With no forward input the car holds its
-    speed (acceleration cancels friction), so a correction that only steers does not also
-    teach the robot to slow down.
+    Full forward/back is ± the planner's control bound. Full right turns at ``steer_rate``
+    (heading grows to the left, hence the minus): live, a gentle :data:`LIVE_STEER_RATE`, so
+    a held key changes lanes instead of spinning the car. Steering further stops once the
+    car points ``max_turn`` away from the road's direction, so the car stays on the road
+    and in view. With no forward input the car holds its speed (acceleration cancels
+    friction), so a correction that only steers does not also teach the robot to slow down.
     """
 
     size = 2
 
-    def __init__(self, bound: float, friction: float, steer_rate: float | None = None) -> None:
+    def __init__(
+        self,
+        bound: float,
+        friction: float,
+        steer_rate: float | None = None,
+        *,
+        road_heading: float | None = None,
+        max_turn: float = MAX_TURN,
+    ) -> None:
         self.bound = bound
         self.friction = friction
         self.steer_rate = bound if steer_rate is None else steer_rate
+        self.road_heading = road_heading
+        self.max_turn = max_turn
 
     @classmethod
     def for_domain(cls, domain: Any) -> DrivingControls:
         cfg = domain.config
-        return cls(cfg.planner.control_bound, cfg.friction)
+        bound = cfg.planner.control_bound
+        return cls(bound, cfg.friction, min(bound, LIVE_STEER_RATE),
+                   road_heading=float(cfg.ego.heading))  # fmt: skip
 
     @staticmethod
     def dt_of(domain: Any) -> float:
@@ -64,7 +84,12 @@ class DrivingControls:
     def control(self, axes: Axes, world: Any) -> np.ndarray:
         v = float(world.ego.v)
         acc = axes.forward * self.bound if axes.forward else self.friction * v * abs(v)
-        return np.array([acc, 0.0 - axes.right * self.steer_rate])
+        rate = 0.0 - axes.right * self.steer_rate
+        if self.road_heading is not None:
+            off = float(world.ego.heading) - self.road_heading
+            if abs(off) >= self.max_turn and rate * off > 0:
+                rate = 0.0  # already pointing max_turn off the road: no further
+        return np.array([acc, rate])
 
 
 class ArmControls:

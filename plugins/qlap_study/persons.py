@@ -9,12 +9,16 @@ ends without words, the robot waits up to ``words_wait_s`` seconds for them.
 
 from __future__ import annotations
 
+import time
 from typing import Any
 
 import numpy as np
 
 from qlap_study.controls import Axes, ControlMap
 from qlap_study.session import SessionLog
+
+#: A correction starting this soon (s) after the previous one ended is one manoeuvre split.
+SPLIT_WARNING_S = 2.0
 
 
 class LivePerson:
@@ -47,6 +51,7 @@ class LivePerson:
         self._words: dict[int, list[dict[str, Any]]] = {}
         self._pending: list[dict[str, Any]] = []
         self._ended = False
+        self._ended_at: float | None = None  # when the last correction was handed over
         window.on_words = self.typed
         if speech is not None:
             window.on_talk = self.talk
@@ -88,6 +93,7 @@ class LivePerson:
         if not self._words.get(index) and self.words_wait_s > 0 and not self._ended:
             self.window.wait_for_words(self.words_wait_s, index + 1)
         self._open = None
+        self._ended_at = time.monotonic()
         entries = self._words.pop(index, [])
         for entry in entries:
             entry["correction"] = index + 1
@@ -103,6 +109,16 @@ class LivePerson:
     def _begin(self) -> None:
         self._open = self._started
         self._started += 1
+        since = time.monotonic() - self._ended_at if self._ended_at is not None else None
+        if since is not None and since < SPLIT_WARNING_S and self._started > 1:
+            # One manoeuvre with a pause in it became two corrections: say so, so the person
+            # knows the robot already learned from the first part (and its words).
+            n = self._started
+            self.log.journal.write("split", self._step, correction=n, after_s=round(since, 3))
+            self.window.warn(
+                f"You paused, so this is a new correction ({n}); correction {n - 1} was "
+                "already learned, with the words you gave during it"
+            )
         if self._pending:
             self._words.setdefault(self._open, []).extend(self._pending)
             self._pending = []

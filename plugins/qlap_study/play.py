@@ -291,7 +291,8 @@ def _person(
     if not spec.live:
         from qlap_study.script import ScriptedPerson, read_script
 
-        script = read_script(spec.path, scn.episode.steps, SIZES.get(scn.domain))
+        scale = getattr(dom, "control_scale", None)
+        script = read_script(spec.path, scn.episode.steps, SIZES.get(scn.domain), scale)
         log.device = f"script {spec.path}"
         return ScriptedPerson(script, log)
     from qlap_study.devices import open_device

@@ -33,9 +33,15 @@ class Script:
     words: tuple[tuple[tuple[int, str], ...], ...]  # per correction: (step, text) in order
 
 
-def read_script(path: str | Path, steps: int, control_size: int | None = None) -> Script:
+def read_script(
+    path: str | Path,
+    steps: int,
+    control_size: int | None = None,
+    control_scale: Any | None = None,
+) -> Script:
     """Read ``path`` for an episode of ``steps`` steps whose controls have ``control_size``
-    numbers (``None``: any one size)."""
+    numbers (``None``: any one size), each within ± the domain's ``control_scale`` (its
+    full control, where the domain declares one)."""
     path = Path(path)
     try:
         lines = path.read_text(encoding="utf-8").splitlines()
@@ -59,6 +65,7 @@ def read_script(path: str | Path, steps: int, control_size: int | None = None) -
                 raise QlapError(f"{where}: step {step} already has a control; give one per step")
             controls[step] = _control(item["control"], where, control_size)
             control_size = len(controls[step])
+            _in_range(controls[step], where, control_scale)
         if "say" in item:
             words = item["say"]
             if not isinstance(words, str) or not words.strip():
@@ -112,6 +119,18 @@ def _control(value: Any, where: str, size: int | None) -> np.ndarray:
     if size is not None and len(value) != size:
         raise QlapError(f'{where}: "control" has {len(value)} numbers; this domain takes {size}')
     return np.array(value, dtype=float)
+
+
+def _in_range(control: np.ndarray, where: str, scale: Any | None) -> None:
+    if scale is None:
+        return
+    limits = np.broadcast_to(np.abs(np.asarray(scale, dtype=float)), control.shape)
+    for i, (value, limit) in enumerate(zip(control, limits, strict=True)):
+        if abs(value) > limit:
+            raise QlapError(
+                f'{where}: "control"[{i}] is {value:g}, beyond this domain\'s full control '
+                f"{limit:g} (control_scale); give a value from {-limit:g} to {limit:g}"
+            )
 
 
 def _runs(steps: list[int]) -> list[tuple[int, int]]:

@@ -19,6 +19,7 @@ from typing import Any
 
 from qlap_cli.errors import MissingExtraError, QlapError
 from qlap_study.devices import KEY_DIRECTIONS
+from qlap_study.effects import words_effect
 
 SIZE = (1280, 720)
 SCENE_WIDTH = 720
@@ -38,6 +39,8 @@ STATUS = {
     "watch": ((70, 70, 78), "Watch"),
 }
 UP, DOWN = (70, 190, 90), (220, 80, 70)
+WARN = (250, 210, 90)
+WARNING_S = 4.0  # how long a warning stays under the status
 HELP = "Arrows/WASD: take over · Enter: type words · Esc: end"
 
 
@@ -52,6 +55,7 @@ class Window:
         self.pg = pygame
         self.journal: Any = None  # the event log of whatever runs now (screens, keys)
         self.show_weights = True  # some protocols must not show the learned weights
+        self._warning: tuple[str, float] | None = None
         # Not pygame.init(): the mixer is never used and its audio probing only spams stderr.
         no_display = QlapError(
             "no display to open the window on (DISPLAY is not set); run it on the "
@@ -187,6 +191,11 @@ class Window:
         self.theta = list(update.after)
         self.delta = list(update.after - update.before)
         self._clock_restart()
+
+    def warn(self, text: str) -> None:
+        """A warning under the status for a few seconds (and in the event log)."""
+        self._warning = (text, time.monotonic() + WARNING_S)
+        self._log("warning", text=text)
 
     def status_now(self, text: str) -> None:
         self._transient = text
@@ -390,6 +399,8 @@ class Window:
         self._text(words, (x0 + 12, 112), "mid")
         if detail:
             self._text(detail, (x0 + 12, 150), "small", DIM)
+        elif self._warning is not None and time.monotonic() < self._warning[1]:
+            self._text(self._warning[0][:80], (x0 + 12, 150), "small", WARN)
         if self.mode == "watch":
             # Watching shows the behaviour, never the weights behind it (the study's target).
             self._text("Nothing to do: watch the robot. Enter skips ahead.", (x0, 176), "mid")
@@ -439,6 +450,12 @@ class Window:
         said = f"“{words}”" if words else "(no words)"
         self._text(f"correction {update.correction.index + 1}: {said}"[:70], (x0, y), "small")
         y += 24
+        # What the update really did (Δθ = after − before), before what the words were read as.
+        effect = words_effect(words, update.correction.dphi, update.after - update.before,
+                              self.names, update.interpretation, update.fallback)  # fmt: skip
+        for line in _wrap(effect, 62)[:3]:
+            self._text(line, (x0, y), "small", WARN if effect.startswith("no effect") else FG)
+            y += 22
         if update.fallback is not None:
             reason = update.fallback["reason"]
             self._text(f"words not used: {reason}"[:70], (x0, y), "small", DOWN)

@@ -49,6 +49,28 @@ def test_driving_controls_hold_speed_unless_the_person_accelerates():
     assert list(controls.control(Axes(forward=-0.5, right=-0.5), World)) == [-0.75, 0.75]
 
 
+def test_live_steering_is_gentle_and_stops_thirty_degrees_off_the_road():
+    from qlap_cli import assemble
+
+    domain = assemble.domain(assemble.scenario("driving/c"))
+    controls = DrivingControls.for_domain(domain)
+    road = float(domain.config.ego.heading)
+
+    def world(heading):
+        class W:
+            class ego:
+                v = 0.5
+
+        W.ego.heading = heading
+        return W
+
+    assert controls.control(Axes(right=-1.0), world(road))[1] == 0.5  # full left: 0.5 rad/s
+    assert controls.control(Axes(right=-1.0), world(road + np.radians(29)))[1] == 0.5
+    assert controls.control(Axes(right=-1.0), world(road + np.radians(31)))[1] == 0.0
+    # Pointing 31° left, steering right (back towards the road) still works.
+    assert controls.control(Axes(right=1.0), world(road + np.radians(31)))[1] == -0.5
+
+
 class FakeJoystick:
     def __init__(self, axes, buttons=(0,)):
         self.values, self.buttons = list(axes), list(buttons)
@@ -452,3 +474,47 @@ def test_a_missing_joystick_is_reported_before_the_first_screen(tmp_path, dummy_
     assert result.exit_code == 1
     assert result.stderr.startswith("error: --input joystick: no joystick or wheel is connected")
     assert screens == []
+
+
+def test_a_pause_that_splits_a_manoeuvre_is_warned_about_and_words_stay_where_typed(
+    tmp_path, schedule
+):
+    schedule({
+        10: [key("right")], 12: [key("right", down=False)],
+        14: [key("left")], 16: typed("Go round the cone."),  # typing lets go of the key
+    })  # fmt: skip
+    data, out = live(tmp_path, "--grace", "0")
+    assert data["corrections"] == [
+        {"steps": [11, 12], "words": None},
+        {"steps": [15, 16], "words": "Go round the cone."},
+    ]
+    logged = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    split = [e for e in logged if e["event"] == "split"]
+    assert [(e["step"], e["correction"]) for e in split] == [(15, 2)]
+    warned = [e["text"] for e in logged if e["event"] == "warning"]
+    assert warned == [
+        "You paused, so this is a new correction (2); correction 1 was already learned, "
+        "with the words you gave during it"
+    ]
+
+
+def test_the_panel_says_when_words_had_no_effect():
+    from qlap_study.effects import words_effect
+
+    names = ["speed", "cone_distance"]
+    interp = {"gate": {"speed": 0.0, "cone_distance": 1.0}}
+    assert words_effect("Steer clear of the cone.", [0.0, 0.0], [0.0, 0.0], names, interp,
+                        None) == (
+        "no effect: your correction changed nothing the robot measures (ΔΦ = 0), so your "
+        "words had no effect either"
+    )  # fmt: skip
+    assert words_effect("Steer clear.", [0.0, 2.0], [0.0, 1.5], names, interp, None) == (
+        "changed cone distance; the words pointed at cone distance"
+    )
+    assert words_effect("Slow down.", [1.0, 0.0], [0.5, 0.0], names, interp, None) == (
+        "changed speed; the words pointed at cone distance, which did not change"
+    )
+    fallback = {"reason": "the backend timed out"}
+    assert words_effect("Hm.", [1.0, 0.0], [0.5, 0.0], names, None, fallback) == (
+        "changed speed from the movement alone: words not used (the backend timed out)"
+    )

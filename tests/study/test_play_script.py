@@ -128,6 +128,11 @@ def test_a_session_folder_is_never_written_over(tmp_path):
         (['{"step": 3, "contrl": [0, 1]}'], "line 1: unknown key 'contrl'; use step, control"),
         (['{"step": 3, "say": ""}'], 'line 1: "say" must be the words as non-empty text'),
         (
+            ['{"step": 3, "control": [0, 100]}'],
+            "line 1: \"control\"[1] is 100, beyond this domain's full control 1.5 "
+            "(control_scale); give a value from -1.5 to 1.5",
+        ),
+        (
             ['{"step": 3, "control": [0, 1]}', '{"step": 3, "control": [0, 1]}'],
             "line 2: step 3 already has a control; give one per step",
         ),

@@ -8,8 +8,9 @@ from typing import Any
 
 import numpy as np
 
-#: Below this a change of a weight is shown and counted as none.
-NO_CHANGE = 1e-9
+#: A change of a weight smaller than this counts as none: the panel shows two decimals, so
+#: a sentence naming a change the bars do not show would confuse.
+NO_CHANGE = 0.005
 
 
 def effective_delta(before: Sequence[float], after: Sequence[float]) -> np.ndarray:

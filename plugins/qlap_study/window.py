@@ -14,6 +14,7 @@ import math
 import os
 import sys
 import time
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
@@ -24,6 +25,7 @@ from qlap_study.effects import words_effect
 SIZE = (1280, 720)
 SCENE_WIDTH = 720
 FPS_MODAL = 30
+PACE_WINDOW_S = 3.0  # the real-time factor is measured over this many recent seconds
 BG = (24, 26, 30)
 FG = (232, 232, 232)
 DIM = (150, 150, 150)
@@ -93,7 +95,7 @@ class Window:
         self.moment: Any = None
         self.dt = 0.1
         self._next = 0.0
-        self._last_tick: float | None = None
+        self._ticks: deque[tuple[float, int]] = deque()  # (wall time, step) since a restart
         self._pace = 1.0
         self._draw_s = 0.0
         self._draw_every = 1
@@ -177,10 +179,14 @@ class Window:
         now = time.monotonic()
         # Never catch up after a pause or a slow step: the robot just goes on from now.
         self._next = target if now - target < tick else now
-        if self._last_tick is not None:
-            # Simulated over wall time per step, smoothed; steps after a pause do not count.
-            self._pace = 0.9 * self._pace + 0.1 * self.dt / max(now - self._last_tick, 1e-6)
-        self._last_tick = now
+        # The real-time factor, honestly: simulated seconds over wall seconds across the last
+        # few seconds of steps (a pause restarts it), not a per-step average.
+        self._ticks.append((now, moment.step))
+        while len(self._ticks) > 2 and now - self._ticks[0][0] > PACE_WINDOW_S:
+            self._ticks.popleft()
+        (then, first), (_, last) = self._ticks[0], self._ticks[-1]
+        if last > first and now > then:
+            self._pace = (last - first) * self.dt / (now - then)
 
     def thinking(self, words: str | None) -> None:
         self.heard = words or ""
@@ -337,7 +343,7 @@ class Window:
 
     def _clock_restart(self) -> None:
         self._next = time.monotonic()
-        self._last_tick = None
+        self._ticks.clear()
 
     # -- drawing -------------------------------------------------------------------------
 

@@ -4,8 +4,12 @@
 The rendering runs in a child process with no X display: EGL inside a process that also has
 an X window fails on displays without GPU access (Xvfb, some remote desktops). The child
 loads the same MJCF model; every frame it is sent the joint positions and sends back the
-pixels. The robot's counterfactual during a correction is not drawn (it has no simulator
-state, only the end-effector model's).
+pixels. Frames are asked for asynchronously: :meth:`RobosuiteScene.paint` shows the newest
+frame that has arrived and asks for the next one, and never waits for the renderer (except
+for the very first frame), so a slow software renderer lowers the frame rate but never
+slows the arm. The frame is rendered small (``FRAME``) and scaled up. The robot's
+counterfactual during a correction is not drawn (it has no simulator state, only the
+end-effector model's).
 """
 
 from __future__ import annotations
@@ -18,11 +22,13 @@ import numpy as np
 from qlap_cli.errors import QlapError
 
 CAMERA = "frontview"  # the robot faces the person: see qlap_study.controls.ArmControls
-FRAME = (480, 360)
+FRAME = (320, 240)  # software EGL: cost grows with pixels; scaled up to the panel
 
 
 def _render_frames(conn: Any, xml: str, size: tuple[int, int], camera: str) -> None:
-    """The child process: render each joint-position vector it is sent."""
+    """The child process: render each joint-position vector it is sent, until ``None`` or
+    the parent is gone; the renderer is closed here, not at interpreter exit (where MuJoCo's
+    EGL teardown prints tracebacks)."""
     os.environ.pop("DISPLAY", None)
     os.environ["MUJOCO_GL"] = "egl"
     os.environ["PYOPENGL_PLATFORM"] = "egl"
@@ -31,12 +37,17 @@ def _render_frames(conn: Any, xml: str, size: tuple[int, int], camera: str) -> N
     model = mujoco.MjModel.from_xml_string(xml)
     data = mujoco.MjData(model)
     renderer = mujoco.Renderer(model, size[1], size[0])
-    conn.send("ready")
-    while (qpos := conn.recv()) is not None:
-        data.qpos[:] = qpos
-        mujoco.mj_forward(model, data)
-        renderer.update_scene(data, camera=camera)
-        conn.send_bytes(renderer.render().tobytes())
+    try:
+        conn.send("ready")
+        while (qpos := conn.recv()) is not None:
+            data.qpos[:] = qpos
+            mujoco.mj_forward(model, data)
+            renderer.update_scene(data, camera=camera)
+            conn.send_bytes(renderer.render().tobytes())
+    except (EOFError, BrokenPipeError, ConnectionResetError, KeyboardInterrupt):
+        pass  # the parent ended (or was interrupted): just stop
+    finally:
+        renderer.close()
 
 
 class RobosuiteScene:
@@ -48,6 +59,9 @@ class RobosuiteScene:
         self.pg = pygame
         self.domain = domain
         self.font = pygame.font.Font(None, 24)
+        self._asked = False  # a frame is being rendered
+        self._image: Any = None  # the newest frame that arrived
+        self.frames = 0  # frames received (for the benchmark)
         context = multiprocessing.get_context("spawn")
         self.conn, child = context.Pipe()
         xml = domain.env.model.get_xml()
@@ -64,16 +78,32 @@ class RobosuiteScene:
 
     def close(self) -> None:
         if self.process.is_alive():
-            self.conn.send(None)
+            try:
+                if self._asked and self.conn.poll(5):
+                    self.conn.recv_bytes()  # the frame in flight, so the child reads None
+                self.conn.send(None)
+            except (BrokenPipeError, EOFError, OSError):
+                pass
             self.process.join(timeout=5)
         if self.process.is_alive():
             self.process.kill()
 
+    def _frame(self) -> Any:
+        """The newest frame, asking for the next one; waits only while there is none yet."""
+        if self._asked and (self._image is None or self.conn.poll()):
+            self._image = self.pg.image.frombuffer(self.conn.recv_bytes(), FRAME, "RGB")
+            self.frames += 1
+            self._asked = False
+        if not self._asked:
+            self.conn.send(np.array(self.domain.env.sim.data.qpos))
+            self._asked = True
+        if self._image is None:
+            return self._frame()
+        return self._image
+
     def paint(self, surface: Any, world: Any, robot_world: Any | None) -> None:
         pg = self.pg
-        qpos = np.array(self.domain.env.sim.data.qpos)
-        self.conn.send(qpos)
-        image = pg.image.frombuffer(self.conn.recv_bytes(), FRAME, "RGB")
+        image = self._frame()
         width, height = surface.get_size()
         scale = min(width / FRAME[0], height / FRAME[1])
         shown = pg.transform.smoothscale(image, (int(FRAME[0] * scale), int(FRAME[1] * scale)))

@@ -119,9 +119,16 @@ def run_participant(
                 "use a new --out folder or another participant ID"
             )
     else:
-        outputs.write_json(
-            saved, {**order, "plan_path": str(plan.path), "plan_sha256": plan.sha256}
-        )
+        from qlap_study.events import iso_now
+
+        about = {
+            "plan_path": str(plan.path),
+            "plan_sha256": plan.sha256,
+            "qlap_version": _version(),
+            "created": iso_now(),
+            "input": str(options.input),
+        }
+        outputs.write_json(saved, {**order, **about})
     scripts = _scripts(options.input, plan)
     if check_device is not None:
         check_device()

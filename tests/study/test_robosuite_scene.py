@@ -12,6 +12,7 @@ pytest.importorskip("robosuite")
 def test_the_front_camera_frame_reaches_the_window(monkeypatch):
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     from qlap_cli import assemble
+    from qlap_study.scenes import robosuite as robosuite_scene
     from qlap_study.scenes.robosuite import RobosuiteScene
 
     scn = assemble.scenario("robosuite/two_block")
@@ -26,6 +27,12 @@ def test_the_front_camera_frame_reaches_the_window(monkeypatch):
             scene.paint(surface, world, None)
         finally:
             scene.close()
+        assert scene.frames == 1
+        # The next scene of the same model reuses the rendering child instead of starting one.
+        again = RobosuiteScene(dom, scn)
+        assert again.process is scene.process
+        again.close()
+        robosuite_scene.shutdown()
         assert not scene.process.is_alive()
         pixels = pygame.surfarray.array3d(surface)[:, :540]
         # A rendered table scene, not a blank: many distinct colours, the white table top.

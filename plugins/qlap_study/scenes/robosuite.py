@@ -14,6 +14,7 @@ end-effector model's).
 
 from __future__ import annotations
 
+import atexit
 import os
 from typing import Any
 
@@ -50,6 +51,33 @@ def _render_frames(conn: Any, xml: str, size: tuple[int, int], camera: str) -> N
         renderer.close()
 
 
+#: Rendering children no scene uses right now, by model XML: a study opens a scene for every
+#: demonstration, block and learned-behaviour view, and starting a child (Python, MuJoCo,
+#: EGL) costs seconds, so a closed scene's child waits here for the next scene of the model.
+_IDLE: dict[str, tuple[Any, Any]] = {}
+
+
+def shutdown() -> None:
+    """Stop every idle rendering child (also at exit)."""
+    while _IDLE:
+        _, (process, conn) = _IDLE.popitem()
+        _stop(process, conn)
+
+
+def _stop(process: Any, conn: Any) -> None:
+    if process.is_alive():
+        try:
+            conn.send(None)
+        except (BrokenPipeError, EOFError, OSError):
+            pass
+        process.join(timeout=5)
+    if process.is_alive():
+        process.kill()
+
+
+atexit.register(shutdown)
+
+
 class RobosuiteScene:
     def __init__(self, domain: Any, scenario: Any) -> None:
         import multiprocessing
@@ -62,11 +90,15 @@ class RobosuiteScene:
         self._asked = False  # a frame is being rendered
         self._image: Any = None  # the newest frame that arrived
         self.frames = 0  # frames received (for the benchmark)
+        self._xml = domain.env.model.get_xml()
+        idle = _IDLE.pop(self._xml, None)
+        if idle is not None and idle[0].is_alive():
+            self.process, self.conn = idle
+            return
         context = multiprocessing.get_context("spawn")
         self.conn, child = context.Pipe()
-        xml = domain.env.model.get_xml()
         self.process = context.Process(
-            target=_render_frames, args=(child, xml, FRAME, CAMERA), daemon=True
+            target=_render_frames, args=(child, self._xml, FRAME, CAMERA), daemon=True
         )
         self.process.start()
         if not self.conn.poll(60) or self.conn.recv() != "ready":
@@ -77,16 +109,18 @@ class RobosuiteScene:
             )
 
     def close(self) -> None:
-        if self.process.is_alive():
-            try:
-                if self._asked and self.conn.poll(5):
-                    self.conn.recv_bytes()  # the frame in flight, so the child reads None
-                self.conn.send(None)
-            except (BrokenPipeError, EOFError, OSError):
-                pass
-            self.process.join(timeout=5)
-        if self.process.is_alive():
-            self.process.kill()
+        """Done with this scene: its rendering child waits for the next scene of the same
+        model (one per model; :func:`shutdown` stops them)."""
+        try:
+            if self._asked and self.conn.poll(5):
+                self.conn.recv_bytes()  # the frame in flight
+            self._asked = False
+        except (BrokenPipeError, EOFError, OSError):
+            pass
+        if self.process.is_alive() and self._xml not in _IDLE:
+            _IDLE[self._xml] = (self.process, self.conn)
+        else:
+            _stop(self.process, self.conn)
 
     def _frame(self) -> Any:
         """The newest frame, asking for the next one; waits only while there is none yet."""

@@ -37,6 +37,7 @@ TABLES: dict[str, Path] = {
     "performance": DOCS / "performance.md",  # performance_table.py
     "sensitivity": DOCS / "experiments.md",  # bench_sensitivity.py
     "sensitivity-finding": DOCS / "experiments.md",  # bench_sensitivity.py
+    "robosuite-live": DOCS / "person-in-the-loop.md",  # bench_play_robosuite.py
 }
 
 

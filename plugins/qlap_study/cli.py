@@ -117,7 +117,17 @@ def play_command(
         joystick_axes=joystick_axes,
     )
     out_dir = play.session_folder(out, scn.name, upd.name)
-    data = play.run_block(scn, upd, lm, options, out_dir, seed=seed, label=upd.name)
+    from qlap_study.events import EVENTS, interrupts_as_keyboard
+
+    try:
+        with interrupts_as_keyboard():
+            data = play.run_block(scn, upd, lm, options, out_dir, seed=seed, label=upd.name)
+    except KeyboardInterrupt:
+        typer.echo(
+            f"interrupted: what happened so far is kept in {out_dir / EVENTS} (marked aborted)",
+            err=True,
+        )
+        raise typer.Exit(130) from None
     if as_json:
         echo_json(data)
     else:
@@ -181,7 +191,9 @@ class _PlanOrCommand(TyperGroup):
 study_app = typer.Typer(
     cls=_PlanOrCommand,
     help="A user study: `qlap study PLAN.yaml --participant ID` runs one participant's "
-    "session; `qlap study report DIR` tabulates all participants.",
+    "session; `qlap study plan PLAN.yaml --show` shows the counterbalancing and who has each "
+    "order; `qlap study report DIR` tabulates all participants; `qlap study export DIR` "
+    "writes tidy CSVs.",
     no_args_is_help=True,
 )
 
@@ -193,4 +205,6 @@ def add_commands(app: typer.Typer) -> None:
     app.command("replay")(replay_command)
     study_app.command("run")(commands.study_run_command)
     study_app.command("report")(commands.study_report_command)
+    study_app.command("plan")(commands.study_plan_command)
+    study_app.command("export")(commands.study_export_command)
     app.add_typer(study_app, name="study")

@@ -12,16 +12,20 @@ from __future__ import annotations
 
 import math
 import os
+import sys
 import time
+from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-from qlap_cli.errors import MissingExtraError
+from qlap_cli.errors import MissingExtraError, QlapError
 from qlap_study.devices import KEY_DIRECTIONS
+from qlap_study.effects import words_effect
 
 SIZE = (1280, 720)
 SCENE_WIDTH = 720
 FPS_MODAL = 30
+PACE_WINDOW_S = 3.0  # the real-time factor is measured over this many recent seconds
 BG = (24, 26, 30)
 FG = (232, 232, 232)
 DIM = (150, 150, 150)
@@ -37,6 +41,8 @@ STATUS = {
     "watch": ((70, 70, 78), "Watch"),
 }
 UP, DOWN = (70, 190, 90), (220, 80, 70)
+WARN = (250, 210, 90)
+WARNING_S = 4.0  # how long a warning stays under the status
 HELP = "Arrows/WASD: take over · Enter: type words · Esc: end"
 
 
@@ -49,8 +55,24 @@ class Window:
         except ImportError:
             raise MissingExtraError("qlap play's window", "pygame", "play") from None
         self.pg = pygame
+        self.journal: Any = None  # the event log of whatever runs now (screens, keys)
+        self.show_weights = True  # some protocols must not show the learned weights
+        self._warning: tuple[str, float] | None = None
         # Not pygame.init(): the mixer is never used and its audio probing only spams stderr.
+        no_display = QlapError(
+            "no display to open the window on (DISPLAY is not set); run it on the "
+            "lab computer's desktop, or use --headless with --input script:FILE"
+        )
+        linux_without_display = sys.platform.startswith("linux") and not (
+            os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")
+        )
+        if linux_without_display and not os.environ.get("SDL_VIDEODRIVER"):
+            raise no_display
         pygame.display.init()
+        driver = pygame.display.get_driver()
+        if driver in ("offscreen", "dummy") and os.environ.get("SDL_VIDEODRIVER") != driver:
+            pygame.display.quit()
+            raise no_display
         pygame.font.init()
         self.screen = pygame.display.set_mode(size)
         pygame.display.set_caption(title)
@@ -73,7 +95,7 @@ class Window:
         self.moment: Any = None
         self.dt = 0.1
         self._next = 0.0
-        self._last_tick: float | None = None
+        self._ticks: deque[tuple[float, int]] = deque()  # (wall time, step) since a restart
         self._pace = 1.0
         self._draw_s = 0.0
         self._draw_every = 1
@@ -157,10 +179,14 @@ class Window:
         now = time.monotonic()
         # Never catch up after a pause or a slow step: the robot just goes on from now.
         self._next = target if now - target < tick else now
-        if self._last_tick is not None:
-            # Simulated over wall time per step, smoothed; steps after a pause do not count.
-            self._pace = 0.9 * self._pace + 0.1 * self.dt / max(now - self._last_tick, 1e-6)
-        self._last_tick = now
+        # The real-time factor, honestly: simulated seconds over wall seconds across the last
+        # few seconds of steps (a pause restarts it), not a per-step average.
+        self._ticks.append((now, moment.step))
+        while len(self._ticks) > 2 and now - self._ticks[0][0] > PACE_WINDOW_S:
+            self._ticks.popleft()
+        (then, first), (_, last) = self._ticks[0], self._ticks[-1]
+        if last > first and now > then:
+            self._pace = (last - first) * self.dt / (now - then)
 
     def thinking(self, words: str | None) -> None:
         self.heard = words or ""
@@ -172,6 +198,11 @@ class Window:
         self.delta = list(update.after - update.before)
         self._clock_restart()
 
+    def warn(self, text: str) -> None:
+        """A warning under the status for a few seconds (and in the event log)."""
+        self._warning = (text, time.monotonic() + WARNING_S)
+        self._log("warning", text=text)
+
     def status_now(self, text: str) -> None:
         self._transient = text
         self.draw()
@@ -179,11 +210,24 @@ class Window:
 
     # -- modal moments (the robot stands still) -------------------------------------------
 
-    def announce(self, title: str, text: str) -> None:
-        """A message over the window until the person presses Enter."""
-        self._modal(lambda: self._overlay(title, text, "Press Enter to begin"), lambda: False,
+    def announce(self, title: str, text: str, footer: str = "Press Enter to begin") -> None:
+        """A message over the window until the person presses Enter. Esc never skips it
+        (an Esc that ended the session before must not swallow the next message)."""
+        self.quit_requested = self.fast_forward = False
+        self.held.clear()
+        self._log("screen", title=title, text=text)
+        self._modal(lambda: self._overlay(title, text, footer), lambda: False,
                     enter_ends=True)  # fmt: skip
         self._clock_restart()
+
+    def notice(self, title: str, text: str) -> None:
+        """A message that stays over the window while the person is elsewhere (e.g. the
+        questionnaire in the terminal); nothing to press."""
+        self._close_scene()
+        self.moment = self.scn = None
+        self._log("screen", title=title, text=text)
+        self.pump()
+        self._overlay(title, text, "")
 
     def wait_for_words(self, seconds: float, number: int) -> None:
         """After correction ``number``: wait up to ``seconds`` for words (typing stops the
@@ -236,7 +280,13 @@ class Window:
             if pressed != self._talking:
                 self._talk(pressed)
 
+    def _log(self, event: str, **fields: Any) -> None:
+        if self.journal is not None:
+            step = self.moment.step if self.moment is not None else None
+            self.journal.write(event, step, **fields)
+
     def _key_down(self, name: str) -> None:
+        self._log("key", key=name, typing=self._typing is not None)
         if self._typing is not None:
             if name in ("return", "enter"):
                 text, self._typing = self._typing, None
@@ -252,7 +302,8 @@ class Window:
                 self._typing = self._typing[:-1]
             return
         if name == "escape":
-            self._end()
+            if not getattr(self, "_enter_ends", False):
+                self._end()
         elif name in ("return", "enter"):
             if getattr(self, "_enter_ends", False):
                 self._entered = True
@@ -292,7 +343,7 @@ class Window:
 
     def _clock_restart(self) -> None:
         self._next = time.monotonic()
-        self._last_tick = None
+        self._ticks.clear()
 
     # -- drawing -------------------------------------------------------------------------
 
@@ -354,12 +405,18 @@ class Window:
         self._text(words, (x0 + 12, 112), "mid")
         if detail:
             self._text(detail, (x0 + 12, 150), "small", DIM)
+        elif self._warning is not None and time.monotonic() < self._warning[1]:
+            self._text(self._warning[0][:80], (x0 + 12, 150), "small", WARN)
         if self.mode == "watch":
             # Watching shows the behaviour, never the weights behind it (the study's target).
             self._text("Nothing to do: watch the robot. Enter skips ahead.", (x0, 176), "mid")
             return
-        y = self._bars(x0, 176, width)
-        y = self._understood(x0, y + 12, width)
+        if self.show_weights:
+            y = self._bars(x0, 176, width)
+            self._understood(x0, y + 12, width)
+        else:
+            self._text("The robot learns from how you drive and what you say.", (x0, 176),
+                       "small", DIM)  # fmt: skip
         self._words_box(x0, width)
 
     def _bars(self, x0: int, y: int, width: int) -> int:
@@ -399,6 +456,12 @@ class Window:
         said = f"“{words}”" if words else "(no words)"
         self._text(f"correction {update.correction.index + 1}: {said}"[:70], (x0, y), "small")
         y += 24
+        # What the update really did (Δθ = after − before), before what the words were read as.
+        effect = words_effect(words, update.correction.dphi, update.after - update.before,
+                              self.names, update.interpretation, update.fallback)  # fmt: skip
+        for line in _wrap(effect, 62)[:3]:
+            self._text(line, (x0, y), "small", WARN if effect.startswith("no effect") else FG)
+            y += 22
         if update.fallback is not None:
             reason = update.fallback["reason"]
             self._text(f"words not used: {reason}"[:70], (x0, y), "small", DOWN)

@@ -19,3 +19,10 @@ def register_domains(register):
         extra="robot",
         description="Panda pick-and-place past a green block and keep-out Zone C (robosuite)",
     )
+    register(
+        "robosuite_authors",
+        "qlap_robosuite.authors_domain:AuthorsDomain",
+        features=FEATURES,
+        extra="robot",
+        description="the authors' robosuite two-block experiment, as their code runs it",
+    )

@@ -39,7 +39,9 @@ ROBOT_SPEED, EXPERT_SPEED = 0.1, 0.15  # direct control, in OSC action units
 NEAR_GOAL_SPEED = 0.08
 GRASP_WAIT, RELEASE_WAIT = 80, 40
 OPEN, CLOSED = -1.0, 1.0
-GRIPPED = ("lift", "transport")  # the counterfactual block follows the end effector
+# Phases whose controls do not depend on the weights: replayed from memory per seed.
+BEFORE_TRANSPORT = ("approach", "descend", "grasp", "lift")
+REMEMBERED_SEEDS = 8
 
 
 @dataclass(frozen=True)
@@ -96,14 +98,15 @@ class Ego:
 
 @dataclass(frozen=True)
 class World:
-    """One observation plus the phase machine; ``sim_state`` is ``None`` for a counterfactual."""
+    """One observation plus the phase machine; ``sim_state`` (the simulator's snapshot) is
+    ``None`` for a counterfactual."""
 
     ego: Ego
     q: np.ndarray
     green: np.ndarray
     phase: Phase
     tick: int
-    sim_state: tuple[np.ndarray, np.ndarray, float] | None
+    sim_state: tuple[np.ndarray, np.ndarray] | None
 
 
 def advance(phase: Phase, ego: Ego, timestep: int) -> tuple[Phase, np.ndarray, float]:
@@ -159,13 +162,19 @@ def direct(goal: np.ndarray, p: np.ndarray, speed: float) -> np.ndarray:
 class AuthorsDomain:
     """Implements :class:`qlap_cli.domain.Domain` for the authors' experiment."""
 
-    def __init__(self, settings: AuthorsSettings) -> None:
+    def __init__(self, settings: AuthorsSettings, *, fast: bool = True) -> None:
         self.settings = settings
+        self.fast = fast  # AuthorsTwoBlock.fast_step (same bits) instead of robosuite's step
         self.rollout = am.Rollout.build(settings.mpc.horizon)
         self._env = None
         self._tick = -1
         self._rng = np.random.RandomState(0)
         self._cache: dict[str, tuple[np.ndarray, np.ndarray]] = {}
+        # Per seed, the steps before transport: {tick: (world, control, next world)}. They
+        # are the same for every learner, so a second episode with the seed (the replay, the
+        # next rule) takes them from here instead of simulating them again.
+        self._before: dict[int, dict[int, tuple[World, bytes, World]]] = {}
+        self._seed: int | None = None
 
     @classmethod
     def from_scenario(cls, scenario: Scenario) -> AuthorsDomain:
@@ -186,22 +195,28 @@ class AuthorsDomain:
     def _read(self, phase: Phase) -> World:
         env = self.env
         v = env.ee_vel if self.settings.ee_velocity == "measured" else np.zeros(3)
-        state = env.sim.get_state()
         return World(
             ego=Ego(env.ee_pos, v, env.red_pos),
             q=env.joint_pos,
             green=env.green_pos,
             phase=phase,
             tick=self._tick,
-            sim_state=(state.qpos.copy(), state.qvel.copy(), float(state.time)),
+            sim_state=env.snapshot(),
         )
 
     def reset(self, seed: int) -> World:
         """Place the blocks as their run with ``seed`` does; the MPC's random starts then
         come from a generator seeded with ``seed`` again (their arm re-seeds NumPy)."""
-        self.env.reset_seeded(seed)
         self._rng = np.random.RandomState(seed)
         self._cache.clear()
+        self._seed = seed
+        remembered = self._before.get(seed)
+        if remembered:
+            return remembered[0][0]
+        if len(self._before) >= REMEMBERED_SEEDS:
+            self._before.pop(next(iter(self._before)))
+        self._before[seed] = {}
+        self.env.reset_seeded(seed)
         self._tick = 0
         return self._read(Phase())
 
@@ -240,25 +255,28 @@ class AuthorsDomain:
     def step(self, world: World, control: np.ndarray) -> World:
         if world.sim_state is None:
             raise ValueError("a counterfactual world has no simulator state; use step_ego")
+        control = np.asarray(control, dtype=float)
+        before = self._before.get(self._seed, {})
+        known = before.get(world.tick)
+        if known is not None and known[0] is world and known[1] == control.tobytes():
+            return known[2]
         env = self.env
         if world.tick != self._tick:
-            self._restore(world)
+            env.restore(world.sim_state)
+            self._tick = world.tick
         phase, _, grip = advance(world.phase, world.ego, world.tick + 1)
         action = np.zeros(7)
         action[:3] = control
         action[6] = grip
-        env.step(action)
+        if self.fast:
+            env.fast_step(action)
+        else:
+            env.step(action)
         self._tick += 1
-        return self._read(phase)
-
-    def _restore(self, world: World) -> None:
-        qpos, qvel, time = world.sim_state
-        sim = self.env.sim
-        sim.data.qpos[:] = qpos
-        sim.data.qvel[:] = qvel
-        sim.data.time = time
-        sim.forward()
-        self._tick = world.tick
+        after = self._read(phase)
+        if world.phase.name in BEFORE_TRANSPORT and world.tick == len(before):
+            before[world.tick] = (world, control.tobytes(), after)
+        return after
 
     def ego(self, world: World) -> Ego:
         return world.ego

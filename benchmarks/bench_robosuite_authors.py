@@ -2,6 +2,8 @@
 the seconds per episode beside their 71.5 s.
 
     python benchmarks/bench_robosuite_authors.py [--seeds 5] [--docs] [--json]
+    python benchmarks/bench_robosuite_authors.py --versions a.jsonl b.jsonl --docs
+    python benchmarks/bench_robosuite_authors.py --rules SWEEP_DIR --docs
 
 Runs pHRI (rate 0.5, their simulated human) on the paper's seeds in this process, as
 ``qlap compare robosuite/two_block_authors --methods phri --seed-list paper`` does, once with
@@ -9,13 +11,18 @@ the authors' defect (``simulation.ee_velocity: observed_zero``) and once correct
 (``measured``). The first episode of a seed simulates all 1200 steps; a second one with the
 same seed (the replay, the next rule) takes the ~630 steps before transport from memory, which
 is what a sweep mostly runs. Both are timed. ``--docs`` writes the tables between their
-markers in docs/robosuite.md.
+markers in docs/robosuite.md. ``--versions`` instead tabulates the JSON lines that
+``bench_robosuite_authors_versions.py`` printed under different robosuite/MuJoCo versions;
+``--rules`` tabulates a ``qlap compare robosuite/two_block_authors`` sweep: each rule's NMSE and,
+beside it, its per-weight error (normalised learned minus normalised θ*, the terms NMSE sums
+the squares of).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import time
 from pathlib import Path
 
@@ -24,6 +31,7 @@ from readme_tables import ROOT, markdown_table, replace_table
 
 from qlap_cli import assemble, metrics, runner
 from qlap_cli.sweep.plan import paper_seeds
+from qlap_cli.sweep.results import read_results
 
 SCENARIO = ROOT / "scenarios" / "robosuite" / "two_block_authors.yaml"
 DOCS = ROOT / "docs" / "robosuite.md"
@@ -107,22 +115,100 @@ def tables(rows: list[dict]) -> dict[str, str]:
     )
     first = [r["first_s"] for r in zero]
     again = [r["again_s"] for r in zero]
+    load = f"{os.getloadavg()[0]:.1f}"  # the machine is shared: say how busy it was
     timing = markdown_table(
-        ["episode (1200 steps, pHRI)", "seconds", "authors' code"],
+        ["episode (1200 steps, pHRI)", "seconds", "authors' code", "load average"],
         [
-            ["first with a seed (all 1200 steps simulated)", f"{np.mean(first):.1f}", f"{AUTHORS_SECONDS}"],
-            ["again with the seed (steps before transport from memory)", f"{np.mean(again):.1f}", "—"],
+            ["first with a seed (all steps simulated)", f"{np.mean(first):.1f}", f"{AUTHORS_SECONDS}", load],
+            ["again with the seed (pre-transport from memory)", f"{np.mean(again):.1f}", "—", load],
         ],
-    )  # fmt: skip
+    )
     return {"authors-phri": nmse, "authors-time": timing}
+
+
+def versions_table(paths: list[Path]) -> str:
+    rows = [
+        json.loads(line)
+        for p in paths
+        for line in p.read_text().splitlines()
+        if line.startswith("{")
+    ]
+    out = []
+    for r in rows:
+        theirs = AUTHORS_NMSE.get(r["seed"])
+        out.append(
+            [
+                f"robosuite {r['robosuite']}, mujoco {r['mujoco']}",
+                str(r["seed"]),
+                f"{r['nmse']:.5f}",
+                f"{r['nmse'] - theirs:+.5f}" if theirs is not None else "—",
+                ", ".join(f"{x:+.3f}" for x in r["dphi"]),
+            ]
+        )
+    return markdown_table(["versions", "seed", "qlap NMSE", "minus the authors'", "ΔΦ"], out)
+
+
+FEATURES = (
+    "green_clearance",
+    "velocity",
+    "collision_safety",
+    "joint_safety",
+    "block_to_target_zone",
+    "zone_c_clearance",
+    "height_maintain",
+)
+
+
+def rules_table(sweep: Path) -> str:
+    rows = [r for r in read_results(sweep / "results.csv") if r.get("status") == "ok"]
+    if not rows:
+        raise SystemExit(f"{sweep / 'results.csv'}: no finished episodes to tabulate")
+    initial = assemble.scenario(SCENARIO)
+    theta0 = initial.initial_weights
+    truth = initial.ground_truth
+    e0 = theta0 / np.linalg.norm(theta0) - truth / np.linalg.norm(truth)
+    out = [
+        ["θ⁰ (no learning)", "1", f"{metrics.nmse(theta0, truth):.4f}", *(f"{x:+.3f}" for x in e0)]
+    ]
+    for method in dict.fromkeys(r["method"] for r in rows):
+        mine = [r for r in rows if r["method"] == method]
+        # pHRI ignores the words: its rows per utterance are one episode per seed, repeated.
+        episodes = {(r["seed"], r["utterance"] if method != "phri" else ""): r for r in mine}
+        values = np.array([r["nmse"] for r in episodes.values()])
+        sem = values.std(ddof=1) / np.sqrt(len(values)) if len(values) > 1 else 0.0
+        errors = [np.mean([float(r[f"err_{f}"]) for r in episodes.values()]) for f in FEATURES]
+        out.append(
+            [
+                method,
+                str(len(values)),
+                f"{values.mean():.4f} ± {sem:.4f}",
+                *(f"{x:+.3f}" for x in errors),
+            ]
+        )
+    return markdown_table(["rule", "n", "NMSE (mean ± SEM)", *FEATURES], out)
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--seeds", type=int, default=5, help="How many paper seeds (1-5).")
-    parser.add_argument("--docs", action="store_true", help="Write the tables into docs/robosuite.md.")
+    parser.add_argument(
+        "--docs", action="store_true", help="Write the tables into docs/robosuite.md."
+    )
     parser.add_argument("--json", action="store_true", help="Print every row as JSON at the end.")
+    parser.add_argument("--versions", nargs="+", type=Path, help="JSON-lines files to tabulate.")
+    parser.add_argument("--rules", type=Path, help="A compare sweep folder to tabulate.")
     args = parser.parse_args()
+    if args.versions or args.rules:
+        built = {}
+        if args.versions:
+            built["authors-versions"] = versions_table(args.versions)
+        if args.rules:
+            built["authors-rules"] = rules_table(args.rules)
+        for name, table in built.items():
+            print(table, end="\n\n")
+            if args.docs:
+                replace_table(name, table, DOCS)
+        return
     seeds = paper_seeds(args.seeds)
     started = time.perf_counter()
     rows = run_seeds(seeds, "observed_zero") + run_seeds(seeds, "measured")

@@ -288,7 +288,9 @@ class AuthorsDomain:
     def step_ego(self, ego: Ego, control: np.ndarray) -> Ego:
         """Their counterfactual: the model function with its default damping 0.5 (the planner
         uses 0.8), the block keeping its offset to the end effector."""
-        p, v = am.model_step(ego.p, ego.v, np.asarray(control, dtype=float), am.COUNTERFACTUAL_DAMPING)
+        p, v = am.model_step(
+            ego.p, ego.v, np.asarray(control, dtype=float), am.COUNTERFACTUAL_DAMPING
+        )
         return Ego(p, v, p + (ego.red - ego.p))
 
     def features(self, world: World) -> np.ndarray:

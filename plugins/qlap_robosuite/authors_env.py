@@ -337,6 +337,11 @@ class AuthorsTwoBlock(ManipulationEnv):
         dictionary never carried (``robot0_eef_vel`` does not exist; they read zeros)."""
         out = np.zeros(6)
         mujoco.mj_objectVelocity(
-            self.sim.model._model, self.sim.data._data, mujoco.mjtObj.mjOBJ_SITE, self.eef_site, out, 0
+            self.sim.model._model,
+            self.sim.data._data,
+            mujoco.mjtObj.mjOBJ_SITE,
+            self.eef_site,
+            out,
+            0,
         )
         return out[3:]

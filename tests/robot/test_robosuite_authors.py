@@ -13,7 +13,9 @@ from qlap_robosuite.authors_domain import Ego, Phase, advance, direct, parse_set
 
 pytestmark = pytest.mark.robot
 
-SCENARIO = Path(__file__).resolve().parents[2] / "scenarios" / "robosuite" / "two_block_authors.yaml"
+SCENARIO = (
+    Path(__file__).resolve().parents[2] / "scenarios" / "robosuite" / "two_block_authors.yaml"
+)
 MID_JOINTS = 0.5 * (am.JOINT_LOW + am.JOINT_HIGH)
 GREEN = np.array((0.05, -0.05, 0.925))
 
@@ -137,3 +139,21 @@ def test_phri_reproduces_the_authors_nmse_and_final_weights_on_the_first_paper_s
     np.testing.assert_allclose(
         w, (0.102, 0.846, 1.0, 1.0, 20.044, 0.012, 0.996), atol=(2e-3, 1e-3, 0, 0, 1e-3, 1e-3, 5e-3)
     )
+
+
+def test_fast_step_gives_robosuites_step_to_rounding():
+    pytest.importorskip("robosuite")
+    from qlap_robosuite.authors_env import AuthorsTwoBlock
+
+    env = AuthorsTwoBlock()
+    actions = [np.r_[0.1, -0.05, 0.02, 0, 0, 0, -1.0]] * 4 + [np.r_[0, 0.1, -0.1, 0, 0, 0, 1.0]] * 4
+    runs = []
+    for step in (env.step, env.fast_step):
+        env.reset_seeded(674346514)
+        states = []
+        for action in actions:
+            step(action)
+            states.append(np.r_[env.sim.data.qpos, env.sim.data.qvel, env.sim.data.ctrl])
+        runs.append(np.array(states))
+    # Not bit for bit (numpy's dot products may round differently), but within 1e-12.
+    np.testing.assert_allclose(runs[1], runs[0], rtol=0, atol=1e-12)

@@ -1,21 +1,24 @@
 """The authors' robosuite experiment reproduced: pHRI's NMSE per paper seed beside theirs, and
 the seconds per episode beside their 71.5 s.
 
-    python benchmarks/bench_robosuite_authors.py [--seeds 5] [--docs] [--json]
+    qlap compare robosuite/two_block_authors --methods phri --seed-list paper --out A
+    qlap compare robosuite/two_block_authors --methods phri --seed-list paper --out B \
+        --set simulation.ee_velocity=measured
+    python benchmarks/bench_robosuite_authors.py --sweep A --sweep-measured B --docs
+    python benchmarks/bench_robosuite_authors.py --time 674346514 --docs
     python benchmarks/bench_robosuite_authors.py --versions a.jsonl b.jsonl --docs
     python benchmarks/bench_robosuite_authors.py --rules SWEEP_DIR --docs
 
-Runs pHRI (rate 0.5, their simulated human) on the paper's seeds in this process, as
-``qlap compare robosuite/two_block_authors --methods phri --seed-list paper`` does, once with
-the authors' defect (``simulation.ee_velocity: observed_zero``) and once corrected
-(``measured``). The first episode of a seed simulates all 1200 steps; a second one with the
-same seed (the replay, the next rule) takes the ~630 steps before transport from memory, which
-is what a sweep mostly runs. Both are timed. ``--docs`` writes the tables between their
-markers in docs/robosuite.md. ``--versions`` instead tabulates the JSON lines that
+``--sweep`` tabulates the check command's own results (the authors' defect,
+``ee_velocity: observed_zero``; ``--sweep-measured`` adds the corrected option beside it).
+``--time`` runs one seed's pHRI episode twice under each option, wall and CPU seconds: the
+first simulates all 1200 steps, the second (the replay, the next rule) takes the ~630 steps
+before transport from memory, which is what a sweep mostly runs. The machine is shared, so the
+load average is printed beside the times. ``--versions`` tabulates the JSON lines that
 ``bench_robosuite_authors_versions.py`` printed under different robosuite/MuJoCo versions;
-``--rules`` tabulates a ``qlap compare robosuite/two_block_authors`` sweep: each rule's NMSE and,
-beside it, its per-weight error (normalised learned minus normalised θ*, the terms NMSE sums
-the squares of).
+``--rules`` tabulates a sweep of every rule: each rule's NMSE and, beside it, its per-weight
+error (normalised learned minus normalised θ*, the terms NMSE sums the squares of). Every
+table goes between its markers in docs/robosuite.md with ``--docs``.
 """
 
 from __future__ import annotations
@@ -30,7 +33,6 @@ import numpy as np
 from readme_tables import ROOT, markdown_table, replace_table
 
 from qlap_cli import assemble, metrics, runner
-from qlap_cli.sweep.plan import paper_seeds
 from qlap_cli.sweep.results import read_results
 
 SCENARIO = ROOT / "scenarios" / "robosuite" / "two_block_authors.yaml"
@@ -54,78 +56,92 @@ AUTHORS_SECONDS = 71.5  # one episode alone on 2 cores (their TensorFlow MPC)
 TOLERANCE = 1e-4
 
 
-def run_seeds(seeds: list[int], velocity: str) -> list[dict]:
-    scn = assemble.scenario(SCENARIO, (("simulation.ee_velocity", velocity),))
-    domain = assemble.domain(scn)
-    phri = assemble.updater("phri")
+def time_episodes(seed: int) -> list[dict]:
+    """One pHRI episode with ``seed`` twice (the second takes the steps before transport
+    from memory), wall and CPU seconds, under each velocity option."""
     rows = []
-    for seed in seeds:
-        first = runner.run(scn, domain, phri, None, seed=seed)
-        # The second episode of a seed is timed once (the first seed): it repeats exactly.
-        again = runner.run(scn, domain, phri, None, seed=seed) if seed == seeds[0] else None
-        same = again is None or bool(np.array_equal(first.final_weights, again.final_weights))
-        w = first.final_weights
-        rows.append(
-            {
-                "seed": seed,
-                "velocity": velocity,
-                "nmse": metrics.nmse(w, scn.ground_truth),
-                "weights": [float(x) for x in w],
-                "dphi": [float(x) for x in first.episode.dphi[0]],
-                "first_s": first.wall_s,
-                "again_s": again.wall_s if again is not None else None,
-                "repeatable": same,
-            }
-        )
-        print(json.dumps(rows[-1]))
+    for velocity in ("observed_zero", "measured"):
+        scn = assemble.scenario(SCENARIO, (("simulation.ee_velocity", velocity),))
+        domain = assemble.domain(scn)
+        phri = assemble.updater("phri")
+        results = []
+        for attempt in ("first", "again"):
+            cpu = time.process_time()
+            result = runner.run(scn, domain, phri, None, seed=seed)
+            results.append(result)
+            rows.append(
+                {
+                    "velocity": velocity,
+                    "attempt": attempt,
+                    "wall_s": result.wall_s,
+                    "cpu_s": time.process_time() - cpu,
+                    "nmse": metrics.nmse(result.final_weights, scn.ground_truth),
+                    "load": os.getloadavg()[0],
+                }
+            )
+            print(json.dumps(rows[-1]), flush=True)
+        assert np.array_equal(results[0].final_weights, results[1].final_weights)
     return rows
 
 
-def tables(rows: list[dict]) -> dict[str, str]:
-    zero = [r for r in rows if r["velocity"] == "observed_zero"]
-    measured = {r["seed"]: r for r in rows if r["velocity"] == "measured"}
+def sweep_rows(sweep: Path) -> dict[int, dict]:
+    """pHRI's episodes of a ``qlap compare robosuite/two_block_authors`` sweep, by seed."""
+    out = {}
+    for r in read_results(sweep / "results.csv"):
+        if r.get("method") == "phri" and r.get("status") == "ok":
+            out[int(r["seed"])] = {
+                "nmse": float(r["nmse"]),
+                "weights": [float(r[f"w_{f}"]) for f in FEATURES],
+            }
+    if not out:
+        raise SystemExit(f"{sweep / 'results.csv'}: no finished pHRI episodes")
+    return out
+
+
+def nmse_table(zero: dict[int, dict], measured: dict[int, dict]) -> str:
     per_seed = []
-    for r in zero:
-        theirs = AUTHORS_NMSE.get(r["seed"])
+    order = [s for s in AUTHORS_NMSE if s in zero] + [s for s in zero if s not in AUTHORS_NMSE]
+    for seed in order:
+        r = zero[seed]
+        theirs = AUTHORS_NMSE.get(seed)
         diff = r["nmse"] - theirs if theirs is not None else float("nan")
-        m = measured.get(r["seed"])
+        m = measured.get(seed)
         per_seed.append(
             [
-                str(r["seed"]),
+                str(seed),
                 f"{theirs:.5f}" if theirs is not None else "—",
                 f"{r['nmse']:.5f}",
                 f"{diff:+.5f}",
                 "yes" if abs(diff) <= TOLERANCE else "**no**",
                 ", ".join(f"{x:.3f}" for x in r["weights"]),
-                ", ".join(f"{x:g}" for x in AUTHORS_WEIGHTS.get(r["seed"], ())),
+                ", ".join(f"{x:g}" for x in AUTHORS_WEIGHTS.get(seed, ())),
                 f"{m['nmse']:.5f}" if m else "—",
             ]
         )
-    nmse = markdown_table(
-        [
-            "seed",
-            "authors' NMSE",
-            "qlap NMSE",
-            "difference",
-            f"within {TOLERANCE:g}",
-            "qlap final θ",
-            "authors' final θ",
-            "qlap, velocity measured",
-        ],
-        per_seed,
-    )
-    first = [r["first_s"] for r in zero]
-    again = [r["again_s"] for r in zero if r["again_s"] is not None]
-    load = f"{os.getloadavg()[0]:.1f}"  # the machine is shared: say how busy it was
-    theirs = f"{AUTHORS_SECONDS}"
-    timing = markdown_table(
-        ["episode (1200 steps, pHRI)", "seconds", "authors' code", "load average"],
-        [
-            ["first with a seed (all steps simulated)", f"{np.mean(first):.1f}", theirs, load],
-            ["again with the seed (pre-transport from memory)", f"{np.mean(again):.1f}", "—", load],
-        ],
-    )
-    return {"authors-phri": nmse, "authors-time": timing}
+    header = ["seed", "authors' NMSE", "qlap NMSE", "difference", f"within {TOLERANCE:g}"]
+    header += ["qlap final θ", "authors' final θ", "qlap, velocity measured"]
+    return markdown_table(header, per_seed)
+
+
+def time_table(rows: list[dict]) -> str:
+    out = []
+    for r in rows:
+        what = (
+            "first with the seed"
+            if r["attempt"] == "first"
+            else "again (pre-transport from memory)"
+        )
+        out.append(
+            [
+                f"{what}, ee_velocity {r['velocity']}",
+                f"{r['wall_s']:.1f}",
+                f"{r['cpu_s']:.1f}",
+                f"{r['load']:.1f}",
+                f"{AUTHORS_SECONDS}" if r["attempt"] == "first" else "—",
+            ]
+        )
+    header = ["pHRI episode, 1200 steps", "wall s", "CPU s", "load average", "authors' code, s"]
+    return markdown_table(header, out)
 
 
 def versions_table(paths: list[Path]) -> str:
@@ -192,37 +208,29 @@ def rules_table(sweep: Path) -> str:
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--seeds", type=int, default=5, help="How many paper seeds (1-5).")
-    parser.add_argument(
-        "--docs", action="store_true", help="Write the tables into docs/robosuite.md."
-    )
-    parser.add_argument("--json", action="store_true", help="Print every row as JSON at the end.")
+    parser.add_argument("--sweep", type=Path, help="A compare sweep: pHRI per paper seed.")
+    parser.add_argument("--sweep-measured", type=Path, help="The same with ee_velocity measured.")
+    parser.add_argument("--time", type=int, metavar="SEED", help="Time two episodes of SEED.")
     parser.add_argument("--versions", nargs="+", type=Path, help="JSON-lines files to tabulate.")
     parser.add_argument("--rules", type=Path, help="A compare sweep folder to tabulate.")
+    parser.add_argument("--docs", action="store_true", help="Write into docs/robosuite.md.")
     args = parser.parse_args()
-    if args.versions or args.rules:
-        built = {}
-        if args.versions:
-            built["authors-versions"] = versions_table(args.versions)
-        if args.rules:
-            built["authors-rules"] = rules_table(args.rules)
-        for name, table in built.items():
-            print(table, end="\n\n")
-            if args.docs:
-                replace_table(name, table, DOCS)
-        return
-    seeds = paper_seeds(args.seeds)
-    started = time.perf_counter()
-    rows = run_seeds(seeds, "observed_zero") + run_seeds(seeds, "measured")
-    built = tables(rows)
-    for table in built.values():
+    built = {}
+    if args.sweep:
+        measured = sweep_rows(args.sweep_measured) if args.sweep_measured else {}
+        built["authors-phri"] = nmse_table(sweep_rows(args.sweep), measured)
+    if args.time:
+        built["authors-time"] = time_table(time_episodes(args.time))
+    if args.versions:
+        built["authors-versions"] = versions_table(args.versions)
+    if args.rules:
+        built["authors-rules"] = rules_table(args.rules)
+    if not built:
+        parser.error("give --sweep, --time, --versions or --rules")
+    for name, table in built.items():
         print(table, end="\n\n")
-    print(f"total {time.perf_counter() - started:.0f} s")
-    if args.docs:
-        for name, table in built.items():
+        if args.docs:
             replace_table(name, table, DOCS)
-    if args.json:
-        print(json.dumps(rows, indent=2))
 
 
 if __name__ == "__main__":

@@ -39,7 +39,9 @@ class EpisodeProgress:
 
 
 class SweepProgress:
-    """Progress of a sweep on stderr: done/total, rate, ETA and live degraded/failed counts."""
+    """Progress of a sweep on stderr: done/total, rate, ETA and live degraded/failed counts;
+    with a language model, the requests it answered and their rate (a slow local model's
+    episodes take minutes, so calls per minute is the number that moves)."""
 
     def __init__(self, total: int) -> None:
         from rich.progress import (
@@ -53,7 +55,7 @@ class SweepProgress:
         from qlap_cli.terminal import SafeConsole
 
         console = SafeConsole(stderr=True)
-        self.failed = self.degraded = 0
+        self.failed = self.degraded = self.calls = 0
         self.bar = Progress(
             TextColumn("episodes"),
             BarColumn(),
@@ -80,15 +82,23 @@ class SweepProgress:
     def advance(self, job: Any, rows: list[dict[str, Any]]) -> None:
         self.degraded += sum(r["status"] == "degraded" for r in rows)
         self.failed += sum(r["status"] == "failed" for r in rows)
+        self.calls += sum(int(r.get("model_calls") or 0) for r in rows)
         self.ran += 1
-        rate = self.ran / max(time.perf_counter() - self.started, 1e-9)
         self.bar.update(
             self.task,
             advance=1,
             degraded=self.degraded,
             failed=self.failed,
-            rate=f"{rate:.1f} episodes/s",
+            rate=self.rate(time.perf_counter() - self.started),
         )
+
+    def rate(self, elapsed: float) -> str:
+        """Episodes per second, or per minute with the model calls when a model was called."""
+        elapsed = max(elapsed, 1e-9)
+        if not self.calls:
+            return f"{self.ran / elapsed:.1f} episodes/s"
+        per_minute = 60 * self.calls / elapsed
+        return f"{self.calls} model calls, {per_minute:.1f} calls/min"
 
     def __exit__(self, *exc) -> None:
         self.bar.stop()

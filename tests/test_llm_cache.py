@@ -1,13 +1,14 @@
 """The reply cache: stable addresses, and one directory shared by many threads and processes
 with nothing half-written or lost. Needs no litellm."""
 
+import gzip
 import multiprocessing
 import sys
 from concurrent.futures import ProcessPoolExecutor, ThreadPoolExecutor
 
 import pytest
 
-from qlap_cli.cache import ReplyCache, default_cache_dir, request_key
+from qlap_cli.cache import ReplyCache, default_cache_dir, pack_replies, request_key
 from qlap_cli.errors import QlapError
 
 
@@ -70,3 +71,52 @@ def test_a_cache_directory_is_safe_under_threads_and_processes(tmp_path):
         assert [bad for f in futures for bad in f.result()] == []
     assert not list(tmp_path.rglob("*.tmp"))
     assert len(list(tmp_path.rglob("*.json"))) == 5 + 8 * 40 + 3 * 40
+
+
+def recorded(directory, n=3):
+    cache = ReplyCache(directory)
+    for i in range(n):
+        cache.put(request_key({"q": i}), {"q": i}, f"answer {i}")
+    return directory
+
+
+def test_a_packed_reply_set_replays_every_entry_offline(tmp_path):
+    out = tmp_path / "set.jsonl.gz"
+    assert pack_replies(recorded(tmp_path / "dir"), out, {"model": "m", "sha256": "ab"}) == 3
+    cache = ReplyCache(out, offline=True)
+    assert [cache.get(request_key({"q": i})) for i in range(3)] == [f"answer {i}" for i in range(3)]
+    assert cache.get(request_key({"q": 9})) is None
+    assert cache.header["model"] == "m" and cache.header["entries"] == 3
+    # Same replies, same bytes: a re-pack does not show up as a change in git.
+    again = tmp_path / "again.jsonl.gz"
+    pack_replies(tmp_path / "dir", again, {"model": "m", "sha256": "ab"})
+    assert again.read_bytes() == out.read_bytes()
+
+
+def test_a_packed_set_is_read_only(tmp_path):
+    out = tmp_path / "set.jsonl.gz"
+    pack_replies(recorded(tmp_path / "dir"), out, {})
+    with pytest.raises(QlapError, match=r"--cache .*set.jsonl.gz: a packed reply set is read-only"):
+        ReplyCache(out)
+
+
+def test_an_edited_entry_is_refused_by_line(tmp_path):
+    out = tmp_path / "set.jsonl.gz"
+    pack_replies(recorded(tmp_path / "dir"), out, {})
+    lines = gzip.decompress(out.read_bytes()).decode().splitlines()
+    lines[2] = lines[2].replace('"q": 1', '"q": 7')
+    out.write_bytes(gzip.compress("\n".join(lines).encode()))
+    with pytest.raises(QlapError, match="line 3 is not a valid entry"):
+        ReplyCache(out, offline=True)
+
+
+def test_a_truncated_set_is_refused(tmp_path):
+    out = tmp_path / "set.jsonl.gz"
+    pack_replies(recorded(tmp_path / "dir"), out, {})
+    lines = gzip.decompress(out.read_bytes()).decode().splitlines()
+    out.write_bytes(gzip.compress("\n".join(lines[:-1]).encode()))
+    with pytest.raises(QlapError, match="promises 3 entries, the file holds 2"):
+        ReplyCache(out, offline=True)
+    out.write_bytes(b"not gzip")
+    with pytest.raises(QlapError, match="not a gzip'd reply set"):
+        ReplyCache(out, offline=True)

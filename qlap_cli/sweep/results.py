@@ -51,11 +51,23 @@ def result_columns(data: dict[str, Any], wall_s: float) -> dict[str, Any]:
         **({} if flipped is None else {"sign_flips": len(flipped)}),
         **({} if flipped is None else {"flipped_features": " ".join(flipped)}),
         "fallbacks": len(data["fallbacks"]),
+        "model_calls": model_calls(data.get("interpretations") or []),
         "fallback_reasons": " | ".join(f["reason"] for f in data["fallbacks"]),
         "wall_s": wall_s,
         **{f"w_{k}": v for k, v in data["final_weights"].items()},
         **{f"err_{k}": v for k, v in data.get("weight_errors", {}).items()},
     }
+
+
+def model_calls(interpretations: list[dict[str, Any]]) -> int:
+    """Requests an episode sent to a language model (retries included, cached replies not):
+    each stage's trace counts its ``attempts`` (backends that call no model record none)."""
+    return sum(
+        stage.get("attempts", 0)
+        for reading in interpretations
+        for stage in (reading.get("trace") or {}).values()
+        if isinstance(stage, dict) and isinstance(stage.get("attempts"), int)
+    )
 
 
 def replay_columns(replay: dict[str, Any] | None) -> dict[str, float]:

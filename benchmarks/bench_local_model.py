@@ -11,6 +11,15 @@ or use a server that is already running (Ollama, llama-server, vLLM, ...):
     python benchmarks/bench_local_model.py --api-base http://127.0.0.1:11434/v1 --model qwen2.5:1.5b
 Add --episode for one QuickLAP episode and --compare for a two-episode sweep at the default
 concurrency.
+
+Per-call cost, with the very requests a sweep sent: --requests DIR replays the first --limit
+requests recorded in a reply cache (in the order they were recorded) against the server, one at
+a time and then --concurrency N at a time, and prints each call's prompt and generated tokens,
+the tokens the server took from its prefix cache and its prompt/decode seconds (llama-server
+reports them; llama-cpp-python only the token counts), and calls per minute at each
+concurrency:
+    python benchmarks/bench_local_model.py --api-base http://127.0.0.1:8080/v1 \
+        --model qwen2.5-coder-1.5b --requests ~/qlap-grid/cache --limit 16 --concurrency 1,2
 """
 
 from __future__ import annotations
@@ -151,6 +160,75 @@ def sweep(backend: list[str]) -> str:
     )
 
 
+def recorded_requests(directory: Path, limit: int) -> list[dict]:
+    """The first ``limit`` requests of a reply cache, oldest first (as the sweep sent them)."""
+    entries = sorted(directory.glob("??/*.json"), key=lambda p: p.stat().st_mtime)
+    return [json.loads(p.read_text())["request"] for p in entries[:limit]]
+
+
+def send(url: str, model: str, request: dict, dialect: str) -> dict:
+    """One chat completion as qlap sends it; wall seconds, token counts, server timings."""
+    body = {k: request[k] for k in ("messages", "temperature", "max_tokens", "seed")}
+    schema = request["reply_schema"]
+    if dialect == "json_schema":
+        body["response_format"] = {
+            "type": "json_schema",
+            "json_schema": {"name": "reply", "schema": schema, "strict": True},
+        }
+    else:
+        body["response_format"] = {"type": "json_object", "schema": schema}
+    started = time.perf_counter()
+    reply = httpx.post(f"{url}/chat/completions", json={**body, "model": model}, timeout=900)
+    wall = time.perf_counter() - started
+    reply.raise_for_status()
+    data = reply.json()
+    usage, timings = data.get("usage") or {}, data.get("timings") or {}
+    return {
+        "wall": wall,
+        "prompt_tokens": usage.get("prompt_tokens"),
+        "completion_tokens": usage.get("completion_tokens"),
+        "cached": timings.get("cache_n"),
+        "prompt_s": timings["prompt_ms"] / 1000 if "prompt_ms" in timings else None,
+        "decode_s": timings["predicted_ms"] / 1000 if "predicted_ms" in timings else None,
+    }
+
+
+def per_call(url: str, model: str, requests: list[dict], levels: list[int]) -> None:
+    from concurrent.futures import ThreadPoolExecutor
+
+    dialect = (
+        "json_schema"
+        if httpx.get(f"{url.removesuffix('/v1')}/props").is_success
+        else ("json_object+schema")
+    )
+    print(f"\n{len(requests)} recorded requests, reply format {dialect}, load {load()}")
+
+    def cell(x, digits=1):
+        return "—" if x is None else f"{x:.{digits}f}" if isinstance(x, float) else str(x)
+
+    for level in levels:
+        started = time.perf_counter()
+        with ThreadPoolExecutor(level) as pool:
+            calls = list(pool.map(lambda q: send(url, model, q, dialect), requests))
+        wall = time.perf_counter() - started
+        if level == levels[0]:
+            print(
+                "\n| call | prompt tokens | from prefix cache | generated "
+                "| prompt s | decode s | wall s |"
+            )
+            print("|---|---|---|---|---|---|---|")
+            for i, c in enumerate(calls, 1):
+                print(
+                    f"| {i} | {cell(c['prompt_tokens'])} | {cell(c['cached'])} "
+                    f"| {cell(c['completion_tokens'])} | {cell(c['prompt_s'])} "
+                    f"| {cell(c['decode_s'])} | {c['wall']:.1f} |"
+                )
+        print(
+            f"\nconcurrency {level}: {len(calls)} calls in {wall:.0f} s = "
+            f"{60 * len(calls) / wall:.1f} calls/min (load {load()})"
+        )
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--gguf", help="start llama-cpp-python's server on this model file")
@@ -159,9 +237,17 @@ def main() -> None:
     parser.add_argument("--model", default="qwen", help="the model's name on the server")
     parser.add_argument("--episode", action="store_true", help="also one qlap run episode")
     parser.add_argument("--compare", action="store_true", help="also a two-episode compare")
+    parser.add_argument("--requests", type=Path, help="replay this reply cache's requests")
+    parser.add_argument("--limit", type=int, default=16, help="how many of them")
+    parser.add_argument("--concurrency", default="1,2", help="requests in flight, e.g. 1,2,4")
     args = parser.parse_args()
     if not args.gguf and not args.api_base:
         parser.error("give --gguf FILE (to start a server) or --api-base URL")
+    if args.requests:
+        with _running(args.api_base) as url:
+            levels = [int(n) for n in args.concurrency.split(",")]
+            per_call(url, args.model, recorded_requests(args.requests, args.limit), levels)
+        return
     dphi = first_correction()
     server = (
         llama_cpp_server(args.gguf, args.server_python, args.model)

@@ -195,8 +195,12 @@ def _print_robustness(data: dict[str, Any], console) -> None:
 def _print_tuned(data: dict[str, Any], console) -> None:
     from rich.table import Table
 
+    from qlap_cli.sweep import tuning
+
+    split = data["tune_on"]["split"]
     table = Table(
-        title=f"Each rule at its best setting by {data['tune_by']} (NMSE · replay regret · setting)"
+        title=f"Each rule at its setting chosen on {split} by {data['tune_by']} "
+        "(NMSE · replay regret · setting)"
     )
     table.add_column("scenario")
     for m in data["methods"]:
@@ -213,6 +217,10 @@ def _print_tuned(data: dict[str, Any], console) -> None:
             )
         table.add_row(summary.with_human(name, human, data), *row)
     console.print(table)
+    console.print(tuning.headline(data), highlight=False)
+    warning = tuning.unequal_budget(data)
+    if warning:
+        console.print(warning, style="yellow")
 
 
 def write_all(
@@ -223,10 +231,11 @@ def write_all(
     files: bool = True,
     tune_by: str = "nmse",
     against: str | None = None,
+    tune_on: str = "reported",
 ) -> dict[str, Any]:
     """Summary JSON, the figures (unless not ``files``) and the terminal tables; the pairwise
     table compares every rule with ``against`` (default: the first rule)."""
-    data = summary.summarise(rows, tune_by, against)
+    data = summary.summarise(rows, tune_by, against, tune_on)
     if files:
         outputs.write_json(out_dir / "summary.json", data)
         if data["ok"]:

@@ -35,6 +35,7 @@ TABLES: dict[str, Path] = {
     "robosuite-two_block_uniform": DOCS / "robosuite.md",  # bench_robosuite_grid.py
     "robosuite-two_block_long": DOCS / "robosuite.md",  # bench_robosuite_grid.py
     "performance": DOCS / "performance.md",  # performance_table.py
+    "real-model-driving": DOCS / "local-models.md",  # real_model_grid.py
 }
 
 

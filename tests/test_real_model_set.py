@@ -30,14 +30,12 @@ def test_the_offline_replay_gives_the_recorded_numbers(dataset, tmp_path):
     assert header["weights"]["sha256"] and header["grid"], "the set says what it holds"
     for block in header["grid"]:
         out = tmp_path / block["method"]
-        result = CliRunner().invoke(
-            app,
-            [
-                "compare", *block["scenarios"], "--methods", block["method"],
-                "--backend", "local", "--model", header["model"],
-                "--offline", "--cache", str(dataset), "--out", str(out),
-            ],  # fmt: skip
-        )
+        args = [
+            "compare", *block["scenarios"], "--methods", block["method"],
+            "--backend", "local", "--model", header["model"],
+            "--offline", "--cache", str(dataset), "--out", str(out),
+        ]  # fmt: skip
+        result = CliRunner().invoke(app, args)
         assert result.exit_code == 0, result.output
         csv.field_size_limit(sys.maxsize)
         with (out / "results.csv").open(newline="", encoding="utf-8") as f:

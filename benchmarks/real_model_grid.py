@@ -156,6 +156,13 @@ def ci_cell(values: list[float]) -> str:
     return f"{sum(values) / len(values):.4f}{interval} (n={len(values)})"
 
 
+def paired_cell(comparison) -> str:
+    """``+0.2361 [+0.168, +0.302], n=6: worse`` (the verdict read from the interval)."""
+    ci = comparison.ci
+    interval = f" [{ci[0]:+.3f}, {ci[1]:+.3f}]" if ci else ""
+    return f"{comparison.diff:+.4f}{interval}, n={comparison.n_effective}: {comparison.verdict}"
+
+
 def table(args: argparse.Namespace) -> None:
     from qlap_cli.cache import read_packed
     from qlap_cli.sweep.stats import paired
@@ -175,6 +182,14 @@ def table(args: argparse.Namespace) -> None:
             )  # fmt: skip
             if mock.returncode != 0:
                 raise SystemExit(f"mock run of {block['method']} failed:\n{mock.stderr}")
+            phri_out = Path(tmp) / f"phri-{block['method']}"
+            phri = qlap(
+                "compare", *block["scenarios"], "--methods", "phri", "--backend", "mock",
+                "--out", str(phri_out),
+            )  # fmt: skip
+            if phri.returncode != 0:
+                raise SystemExit(f"pHRI run failed:\n{phri.stderr}")
+            physical = {(r["scenario"], r["utterance"]): float(r["nmse"]) for r in rows(phri_out)}
             real = rows(real_out)
             replayed += len(real)
             mocked = {
@@ -187,8 +202,7 @@ def table(args: argparse.Namespace) -> None:
             for scenario, found in sorted(by_scenario.items()):
                 real_nmse = [float(r["nmse"]) for r in found]
                 mock_nmse = [mocked[(scenario, r["utterance"])] for r in found]
-                comparison = paired(real_nmse, mock_nmse, lower_is_better=True)
-                ci = comparison.ci
+                phri_nmse = [physical[(scenario, r["utterance"])] for r in found]
                 paper = PAPER_NMSE.get((scenario, block["method"]))
                 lines.append(
                     [
@@ -196,15 +210,16 @@ def table(args: argparse.Namespace) -> None:
                         block["method"],
                         ci_cell(mock_nmse),
                         ci_cell(real_nmse),
-                        f"{comparison.diff:+.4f}"
-                        + (f" [{ci[0]:+.3f}, {ci[1]:+.3f}]" if ci else "")
-                        + f", n={comparison.n_effective}: {comparison.verdict}",
+                        paired_cell(paired(real_nmse, mock_nmse)),
+                        f"{phri_nmse[0]:.4f}",
+                        paired_cell(paired(real_nmse, phri_nmse)),
                         f"{paper:.4f}" if paper is not None else "—",
                     ]
                 )
     header_row = [
         "scenario", "rule", "mock NMSE, mean [95 % CI] (n)", f"{header['model']} NMSE",
-        f"{header['model']} − mock (paired over utterances)", "paper (gpt-4o)",
+        f"{header['model']} − mock (paired over utterances)", "pHRI (no words)",
+        f"{header['model']} − pHRI", "paper (gpt-4o)",
     ]  # fmt: skip
     replace_table("real-model-driving", markdown_table(header_row, lines))
     print(f"replayed {replayed} episodes offline from {dataset}")

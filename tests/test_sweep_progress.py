@@ -14,6 +14,8 @@ def test_model_calls_count_attempts_not_cached_replies():
     # The mock records reasons, not attempts: no calls.
     assert model_calls([{"trace": {"attention": {"reason": "cone"}}}]) == 0
     assert model_calls([]) == 0
+    # pHRI reads no words: its corrections have no reading.
+    assert model_calls([None, None]) == 0
 
 
 def test_the_rate_is_calls_per_minute_once_a_model_answers():

@@ -61,10 +61,12 @@ def result_columns(data: dict[str, Any], wall_s: float) -> dict[str, Any]:
 
 def model_calls(interpretations: list[dict[str, Any]]) -> int:
     """Requests an episode sent to a language model (retries included, cached replies not):
-    each stage's trace counts its ``attempts`` (backends that call no model record none)."""
+    each stage's trace counts its ``attempts`` (backends that call no model record none; a
+    rule that reads no words has no reading at all)."""
     return sum(
         stage.get("attempts", 0)
         for reading in interpretations
+        if isinstance(reading, dict)
         for stage in (reading.get("trace") or {}).values()
         if isinstance(stage, dict) and isinstance(stage.get("attempts"), int)
     )

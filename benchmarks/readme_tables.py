@@ -38,6 +38,7 @@ TABLES: dict[str, Path] = {
     "sensitivity": DOCS / "experiments.md",  # bench_sensitivity.py
     "sensitivity-finding": DOCS / "experiments.md",  # bench_sensitivity.py
     "robosuite-live": DOCS / "person-in-the-loop.md",  # bench_play_robosuite.py
+    "real-model-driving": DOCS / "local-models.md",  # real_model_grid.py
 }
 
 

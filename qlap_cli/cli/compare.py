@@ -19,6 +19,7 @@ from qlap_cli.cli.common import (
     RetriesOpt,
     TimeoutOpt,
     TuneByOpt,
+    TuneOnOpt,
     backend_settings,
     echo_json,
     make_console,
@@ -60,7 +61,10 @@ def compare_command(
         typer.Option(
             "--utterances",
             help="'paper' (each scenario's own utterances: the paper's six in qlap's "
-            "scenarios) or a .txt/.yaml file of utterances.",
+            "scenarios), 'paraphrases' (ten fresh wordings of each of the paper's six "
+            "specificity levels, about the feature the scenario's corrections are about; "
+            "docs/experiments.md), or a file: .txt (one a line), a .yaml list, or a .yaml "
+            "paraphrase bank.",
         ),
     ] = "paper",
     seeds: Annotated[
@@ -68,7 +72,9 @@ def compare_command(
         typer.Option(
             "--seeds",
             min=1,
-            help="N seeds per scenario, from the scenario's seed: seed, seed+1, ... (default 1).",
+            help="N seeds per scenario, from the scenario's seed: seed, seed+1, ... (default 1). "
+            "In the paper's driving layouts seeds barely differ; add --set "
+            "simulation.layout=random for independent replicates (docs/experiments.md).",
         ),
     ] = None,
     seed_list: Annotated[
@@ -139,7 +145,8 @@ def compare_command(
         typer.Option(
             "--set",
             help="A grid axis over a scenario key for every rule, KEY=V1,V2,... "
-            "(e.g. learning.lr.phri=0.5,2 or episode.windows=[[8,17]],[[8,13]]); repeatable.",
+            "(e.g. learning.lr.phri=0.5,2, episode.windows=[[8,17]],[[8,13]] or "
+            "simulation.layout=random); repeatable.",
         ),
     ] = None,
     tune: Annotated[
@@ -147,7 +154,7 @@ def compare_command(
         typer.Option(
             "--tune",
             help="A grid axis for one rule, METHOD:KEY=V1,V2,...; the tables then also show "
-            "each rule at its best setting (see --tune-by); repeatable.",
+            "each rule at the setting chosen on --tune-on by --tune-by; repeatable.",
         ),
     ] = None,
     human: Annotated[
@@ -161,6 +168,7 @@ def compare_command(
     ] = None,
     tune_by: TuneByOpt = "nmse",
     against: AgainstOpt = None,
+    tune_on: TuneOnOpt = "reported",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Run every (scenario, method, human, setting, utterance, seed) episode; resume where a
@@ -170,7 +178,7 @@ def compare_command(
     failed; rerunning the same command retries exactly those rows.
     """
     from qlap_cli import outputs
-    from qlap_cli.sweep import execute, executors, plan, report, summary
+    from qlap_cli.sweep import execute, executors, plan, report, summary, tuning
     from qlap_cli.sweep.lock import FolderLock
     from qlap_cli.sweep.results import RESULTS
 
@@ -196,6 +204,14 @@ def compare_command(
     tune_metric = summary.tune_metric(tune_by)
     axes = [plan.parse_axis(text) for text in set_ or []]
     axes += [plan.parse_tune(text, [u.name for u in upds]) for text in tune or []]
+    split = tuning.parse_split(tune_on)
+    if split.kind != "reported" and not any(len(a.values) > 1 for a in axes):
+        raise QlapError(
+            f"--tune-on {tune_on}: nothing is tuned; give a rule candidate settings with "
+            "--tune METHOD:KEY=V1,V2,... (or --set KEY=V1,V2,...)"
+        )
+    seed_count = len(seed_values) if isinstance(seed_values, list) else seed_values
+    tuning.check_split(split, len(scns), seed_count)
     if human is not None:
         if any(a.key == plan.HUMAN for a in axes):
             raise QlapError("give the simulated people with --human or --set human=..., not both")
@@ -256,7 +272,12 @@ def compare_command(
                 f"{outcome.skipped} already done → {out_dir / RESULTS}"
             )
             data = report.write_all(
-                outcome.rows, out_dir, console, tune_by=tune_metric, against=against
+                outcome.rows,
+                out_dir,
+                console,
+                tune_by=tune_metric,
+                against=against,
+                tune_on=split.text,
             )
     except KeyboardInterrupt:
         typer.echo(
@@ -282,6 +303,7 @@ def report_command(
     ],
     tune_by: TuneByOpt = "nmse",
     against: AgainstOpt = None,
+    tune_on: TuneOnOpt = "reported",
     as_json: Annotated[bool, typer.Option("--json", help="Print summary.json to stdout.")] = False,
 ) -> None:
     """Re-print a sweep's tables and redraw its figures from results.csv (finished or not);
@@ -292,11 +314,12 @@ def report_command(
     """
     from pathlib import Path
 
-    from qlap_cli.sweep import report, summary
+    from qlap_cli.sweep import report, summary, tuning
     from qlap_cli.sweep.lock import FolderLock
 
     out_dir = Path(directory)
     metric = summary.tune_metric(tune_by)
+    split = tuning.parse_split(tune_on).text
     rows = report.rows_from(out_dir, warn=print_warning)
     console = make_console(stderr=as_json)
     lock = FolderLock(out_dir)
@@ -304,12 +327,14 @@ def report_command(
         lock.acquire()
     except QlapError as err:  # a compare still writing there, or a folder we cannot write
         data = report.write_all(
-            rows, out_dir, console, files=False, tune_by=metric, against=against
+            rows, out_dir, console, files=False, tune_by=metric, against=against, tune_on=split
         )
         print_warning(f"{err}; the tables are printed, summary.json and figures not redrawn")
     else:
         try:
-            data = report.write_all(rows, out_dir, console, tune_by=metric, against=against)
+            data = report.write_all(
+                rows, out_dir, console, tune_by=metric, against=against, tune_on=split
+            )
         finally:
             lock.release()
     if as_json:

@@ -20,7 +20,7 @@ from typing import Any
 import numpy as np
 
 from qlap_cli.errors import QlapError
-from qlap_cli.sweep import stats
+from qlap_cli.sweep import stats, tuning
 
 #: What "the best setting" of a rule may minimise (``--tune-by``).
 TUNE_METRICS = ("nmse", "replay_regret")
@@ -433,23 +433,6 @@ def _best(
     }
 
 
-def tuned(
-    cells: Sequence[dict[str, Any]], best: Sequence[dict[str, Any]], metric: str
-) -> list[dict[str, Any]]:
-    """Each method at its best setting by ``metric``, per scenario and simulated person (empty
-    when no method ran at more than one setting)."""
-    if len({(c["method"], c["overrides"]) for c in cells}) == len({c["method"] for c in cells}):
-        return []
-    chosen = {
-        (b["scenario"], b["human"], b["method"]): b["overrides"]
-        for b in best
-        if b["metric"] == metric and b["scenario"] is not None
-    }
-    return [
-        c for c in cells if chosen.get((c["scenario"], c["human"], c["method"])) == c["overrides"]
-    ]
-
-
 def _sem_key(metric: str) -> str:
     return "sem" if metric == "nmse" else f"{metric}_sem"
 
@@ -589,10 +572,15 @@ def table_rows(data: dict[str, Any], group: str) -> list[tuple[str, str]]:
 
 
 def summarise(
-    rows: Sequence[dict[str, Any]], tune_by: str = "nmse", against: str | None = None
+    rows: Sequence[dict[str, Any]],
+    tune_by: str = "nmse",
+    *,
+    against: str | None = None,
+    tune_on: str = "reported",
 ) -> dict[str, Any]:
     """Counts and tables of ``rows``; NaN stands for a mean with no ok row (null in JSON).
-    ``against`` is the pairwise table's reference rule (default: the first rule)."""
+    ``against`` is the pairwise table's reference rule (default: the first rule); ``tune_on``
+    is the split the tuned table's settings are chosen on (:mod:`.tuning`)."""
     rows = _with_overrides(rows)
     left = _left_out(rows)
     counts = left.get((), {"degraded": 0, "failed": 0})
@@ -616,7 +604,7 @@ def summarise(
         "convergence": convergence(rows),
         "best": best,
         "tune_by": tune_by,
-        "tuned": tuned(cells, best, tune_by),
         "pairwise": pairs,
         "warnings": cell_warnings(cells),
+        **tuning.tables(rows, cells, tune_by, tuning.parse_split(tune_on), by_scenario),
     }

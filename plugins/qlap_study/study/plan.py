@@ -3,6 +3,7 @@ stages and questionnaire. YAML in, a validated :class:`StudyPlan` out, one-line 
 
 from __future__ import annotations
 
+import hashlib
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
@@ -31,6 +32,10 @@ TOP_KEYS = (
     "stages",
     "instructions",
     "questionnaire",
+    "welcome",
+    "consent",
+    "resume",
+    "show_weights",
 )
 FAMILIARISATION_KEYS = ("scenario", "method", "instructions")
 STAGES = ("demonstration", "observation")
@@ -38,13 +43,56 @@ INSTRUCTION_KEYS = ("demonstration", "corrections", "observation")
 QUESTIONNAIRE_KEYS = ("scale", "items", "ranking", "notes")
 ITEM_KEYS = ("construct", "text", "negative")
 PAIRINGS = ("rotate", "fixed")
+RESUMES = ("continue", "restart")
 
 DEFAULT_INSTRUCTIONS = {
     "demonstration": "Watch: this is how the robot should behave. Teach it to do this.",
-    "corrections": "Take over whenever the robot does something you do not want, and say "
-    "or type why. It learns from both.",
+    "corrections": "Whenever the robot does something you do not want, take over with "
+    "{controls}, and {say_why}. It learns from both.",
     "observation": "Watch what the robot learned from you.",
 }
+FAMILIARISATION_TEXT = (
+    "Practice: drive the robot yourself with {controls} to get a feel for them. Nothing here "
+    "is scored. Press Esc when you are comfortable."
+)
+#: What instructions may say about the input, filled in from the session's actual settings.
+PLACEHOLDERS = ("controls", "say_why")
+
+
+def input_phrases(kind: str, speech: bool, domain: str) -> dict[str, str]:
+    """``{controls}`` and ``{say_why}`` for an input: what the participant will really use."""
+    controls = {
+        "keyboard": "the arrow keys (Left and Right steer, Up speeds up, Down slows down)"
+        if domain == "driving"
+        else "the arrow keys (they move the arm; R and F lift and lower it)",
+        "joystick": "the wheel and pedals" if domain == "driving" else "the joystick",
+        "spacemouse": "the SpaceMouse (push it the way the arm should move)",
+        "script": "the controls",
+    }[kind]
+    if speech:
+        button = " (or the wheel's first button)" if kind == "joystick" else ""
+        say_why = f"hold Space{button} while you say out loud why"
+    else:
+        say_why = "press Enter, type why, and press Enter again"
+    return {"controls": controls, "say_why": say_why}
+
+
+def fill_instructions(text: str, kind: str, speech: bool, domain: str) -> str:
+    """``text`` with its placeholders filled in (see :data:`PLACEHOLDERS`)."""
+    return text.format_map(input_phrases(kind, speech, domain))
+
+
+def _check_placeholders(text: str, where: str, error: Any) -> str:
+    import string
+
+    try:
+        fields = [(name, spec, conv) for _, name, spec, conv in string.Formatter().parse(text)]
+    except ValueError as err:
+        raise error(where, f"{err}; write {{{{ and }}}} for literal braces") from None
+    for name, spec, conv in fields:
+        if name is not None and (name not in PLACEHOLDERS or spec or conv):
+            raise error(where, f"unknown placeholder {{{name}}}; use {{controls}} or {{say_why}}")
+    return text
 
 
 @dataclass(frozen=True)
@@ -88,6 +136,15 @@ class StudyPlan:
     stages: tuple[str, ...]
     instructions: dict[str, str]
     questionnaire: Questionnaire
+    welcome: str = ""
+    consent: str = ""
+    resume: str = "continue"  # an interrupted block: continue from its last correction
+    show_weights: bool = True  # θ and what the robot understood, in the window
+    sha256: str = ""  # of the plan file's bytes, in every data file
+
+    @property
+    def short_hash(self) -> str:
+        return self.sha256[:12]
 
 
 def resolve_plan_path(spec: str | Path) -> Path:
@@ -141,14 +198,16 @@ def load_plan(spec: str | Path) -> StudyPlan:
             _scenario(path, r.string(r.required(f, "scenario", "familiarisation"),
                       "familiarisation.scenario"), "familiarisation.scenario", error),
             method,
-            r.string(f.get("instructions", "Practise: get a feel for the controls."),
-                     "familiarisation.instructions"),
+            _check_placeholders(r.string(f.get("instructions", FAMILIARISATION_TEXT),
+                     "familiarisation.instructions"), "familiarisation.instructions", error),
         )  # fmt: skip
     stages = r.mapping(top.get("stages", {}), "stages", STAGES)
     given = r.mapping(top.get("instructions", {}), "instructions", INSTRUCTION_KEYS)
     instructions = {
-        k: r.string(given.get(k, v), f"instructions.{k}") for k, v in DEFAULT_INSTRUCTIONS.items()
-    }
+        k: _check_placeholders(r.string(given.get(k, v), f"instructions.{k}"),
+                               f"instructions.{k}", error)
+        for k, v in DEFAULT_INSTRUCTIONS.items()
+    }  # fmt: skip
     return StudyPlan(
         path=path,
         name=r.string(r.required(top, "name"), "name"),
@@ -169,6 +228,11 @@ def load_plan(spec: str | Path) -> StudyPlan:
         stages=tuple(s for s in STAGES if r.boolean(stages.get(s, True), f"stages.{s}")),
         instructions=instructions,
         questionnaire=_questionnaire(r, top.get("questionnaire", {})),
+        welcome=r.string(top.get("welcome", ""), "welcome"),
+        consent=r.string(top.get("consent", ""), "consent"),
+        resume=r.choice(top.get("resume", "continue"), "resume", RESUMES),
+        show_weights=r.boolean(top.get("show_weights", True), "show_weights"),
+        sha256=hashlib.sha256(path.read_bytes()).hexdigest(),
     )
 
 

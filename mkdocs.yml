@@ -55,6 +55,7 @@ nav:
       - Metrics: metrics.md
       - Parameter sweeps: sweeps.md
       - Replicates, utterance sets, leak-free tuning, sensitivity: experiments.md
+      - How sure a table is (statistics): statistics.md
       - Ray clusters: ray.md
       - A 100 000-episode sweep: scale.md
       - Scenario files: scenarios.md

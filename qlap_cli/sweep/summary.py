@@ -147,6 +147,7 @@ def by_scenario(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 "episodes": len(mine),
                 "seed_copies": copies,
                 "seed_spread": _seed_spread(mine, "nmse"),
+                "utterance_outcomes": _utterance_outcomes(mine, "nmse"),
                 "bimodal": [m for m in METRICS if bimodal_across_seeds(mine, m)],
                 **left.get((scenario, human, method, overrides), {"degraded": 0, "failed": 0}),
             }
@@ -228,6 +229,15 @@ def _seed_spread(rows: Sequence[dict[str, Any]], metric: str) -> float:
     return stats.within_spread(list(per_utt.values()))
 
 
+def _utterance_outcomes(rows: Sequence[dict[str, Any]], metric: str) -> int:
+    """How many distinct per-utterance means a cell has (1 for a rule that ignores words)."""
+    per_utt: dict[str, list[float]] = defaultdict(list)
+    for r in rows:
+        if _finite(r.get(metric)):
+            per_utt[r["utterance"]].append(float(r[metric]))
+    return stats.effective_n([mean_sem(v)[0] for v in per_utt.values()])
+
+
 #: Seeds that move a cell's NMSE by less than this share of its mean are near-copies.
 NEAR_COPIES = 1e-3
 
@@ -259,7 +269,12 @@ def cell_warnings(cells: Sequence[dict[str, Any]]) -> list[str]:
             out.append(
                 f"{name}: its seeds move NMSE by {c['seed_spread']:.2g} (standard deviation "
                 f"within an utterance, under {100 * NEAR_COPIES:g} % of its mean): they are "
-                "near-copies, not replicates, so its intervals are too narrow"
+                "near-copies, not replicates: "
+                + (
+                    f"its interval rests on its {c['utterances']} utterances alone"
+                    if c["utterance_outcomes"] > 1
+                    else "its interval over them is too narrow"
+                )
             )
         if c["bimodal"]:
             out.append(

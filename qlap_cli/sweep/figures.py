@@ -140,7 +140,9 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
     paths.append(_save(fig, out_dir / FIGURES[0], plt, note, INTERVAL))
 
     people = summary.get("humans", ["expert"])
-    fig, ax = plt.subplots(figsize=(6.5 if len(people) == 1 else 8.5, 4.4))
+    # A few curves keep their legend inside; more would hide them, so it goes beside.
+    inside = len(people) == 1 and len(methods) <= 4
+    fig, ax = plt.subplots(figsize=(6.5 if inside else 10, 4.4))
     # One colour per method; with several people, one line style per person.
     colours = {m: f"C{i % 10}" for i, m in enumerate(methods)}
     styles = {h: STYLES[i % len(STYLES)] for i, h in enumerate(people)}
@@ -168,10 +170,15 @@ def draw(summary: dict[str, Any], out_dir: Path) -> list[Path]:
     )
     ax.xaxis.get_major_locator().set_params(integer=True)
     ax.grid(alpha=0.3)
-    if len(people) == 1:
+    if inside:
         ax.legend(title="method", fontsize=7)
     else:
-        ax.legend(title="method · human", fontsize=7, loc="upper left", bbox_to_anchor=(1.01, 1.0))
+        ax.legend(
+            title="method" if len(people) == 1 else "method · human",
+            fontsize=7,
+            loc="upper left",
+            bbox_to_anchor=(1.01, 1.0),
+        )
     paths.append(_save(fig, out_dir / FIGURES[1], plt, note))
 
     utterances, cells = _grouped(summary, "utterance", "nmse")

@@ -198,10 +198,12 @@ def _print_tuned(data: dict[str, Any], console) -> None:
     from qlap_cli.sweep import tuning
 
     split = data["tune_on"]["split"]
-    table = Table(
-        title=f"Each rule at its setting chosen on {split} by {data['tune_by']} "
+    title = (
+        f"Each rule at its setting chosen on {split} by {data['tune_by']} "
         "(NMSE · replay regret · setting)"
     )
+    # As wide as its title, so the title stays on one line above narrow cells.
+    table = Table(title=title, min_width=min(len(title), 120))
     table.add_column("scenario")
     for m in data["methods"]:
         table.add_column(m, justify="right")

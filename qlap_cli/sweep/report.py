@@ -200,7 +200,7 @@ def _print_tuned(data: dict[str, Any], console) -> None:
     split = data["tune_on"]["split"]
     table = Table(
         title=f"Each rule at its setting chosen on {split} by {data['tune_by']} "
-        "(NMSE · replay regret · setting)"
+        "(NMSE, replay regret, the setting)"
     )
     table.add_column("scenario")
     for m in data["methods"]:
@@ -210,11 +210,12 @@ def _print_tuned(data: dict[str, Any], console) -> None:
         row = []
         for m in data["methods"]:
             c = cells.get((name, human, m))
-            row.append(
-                "—"
-                if c is None
-                else f"{_cell(c)} · {_cell(c, 'replay_regret')}\n" + (c["overrides"] or "defaults")
+            text = (
+                f"{_cell(c)}\n{_cell(c, 'replay_regret')}\n{c['overrides'] or 'defaults'}"
+                if c is not None
+                else "—"
             )
+            row.append(_lines(text))
         table.add_row(summary.with_human(name, human, data), *row)
     console.print(table)
     console.print(tuning.headline(data), highlight=False)

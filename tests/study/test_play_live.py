@@ -49,6 +49,28 @@ def test_driving_controls_hold_speed_unless_the_person_accelerates():
     assert list(controls.control(Axes(forward=-0.5, right=-0.5), World)) == [-0.75, 0.75]
 
 
+def test_live_steering_is_gentle_and_stops_thirty_degrees_off_the_road():
+    from qlap_cli import assemble
+
+    domain = assemble.domain(assemble.scenario("driving/c"))
+    controls = DrivingControls.for_domain(domain)
+    road = float(domain.config.ego.heading)
+
+    def world(heading):
+        class W:
+            class ego:
+                v = 0.5
+
+        W.ego.heading = heading
+        return W
+
+    assert controls.control(Axes(right=-1.0), world(road))[1] == 0.5  # full left: 0.5 rad/s
+    assert controls.control(Axes(right=-1.0), world(road + np.radians(29)))[1] == 0.5
+    assert controls.control(Axes(right=-1.0), world(road + np.radians(31)))[1] == 0.0
+    # Pointing 31° left, steering right (back towards the road) still works.
+    assert controls.control(Axes(right=1.0), world(road + np.radians(31)))[1] == -0.5
+
+
 class FakeJoystick:
     def __init__(self, axes, buttons=(0,)):
         self.values, self.buttons = list(axes), list(buttons)
@@ -371,3 +393,128 @@ def test_speech_without_portaudio_or_a_microphone_is_one_line(
     with pytest.raises(QlapError) as err:
         speech.PushToTalk.open(Whisper(), tmp_path)
     assert str(err.value).startswith(message)
+
+
+def _study_plan(tmp_path):
+    import yaml
+
+    scenario = short_scenario(tmp_path, steps=40)
+    plan = tmp_path / "plan.yaml"
+    raw = {
+        "name": "keys",
+        "title": "Keyboard check (QuickLAP)",
+        "welcome": "Welcome.",
+        "familiarisation": {"scenario": scenario.name, "method": "phri"},
+        "conditions": ["phri", "quicklap"],
+        "scenarios": [scenario.name, scenario.name],
+        "stages": {"demonstration": False, "observation": False},
+        "questionnaire": {"items": [{"construct": "u", "text": "It understood me."}]},
+    }
+    plan.write_text(yaml.safe_dump(raw))
+    return plan
+
+
+@pytest.fixture
+def screens(monkeypatch):
+    """Every announcement (title, text), answered with Esc and then Enter; whether Enter
+    (and not the Esc) ended it."""
+    from qlap_study.window import Window
+
+    announce = Window.announce
+    shown = []
+
+    def esc_then_enter(self, title, text, footer="Press Enter to begin"):
+        pygame.event.post(key("escape"))
+        pygame.event.post(key("return"))
+        announce(self, title, text, footer)
+        shown.append((title, text, self._entered))
+
+    monkeypatch.setattr(Window, "announce", esc_then_enter)
+    return shown
+
+
+def test_a_keyboard_study_says_keyboard_and_esc_never_skips_an_announcement(
+    tmp_path, schedule, screens
+):
+    schedule({5: [key("escape")]})  # every session ends with Esc at step 5
+    out = tmp_path / "out"
+    result = runner.invoke(
+        app,
+        ["study", str(_study_plan(tmp_path)), "-p", "P01", "--input", "keyboard",
+         "--no-speech", "--out", str(out)],
+        input="4\n\n5\n\n1\n",
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert [(title, entered) for title, _, entered in screens] == [
+        ("Welcome", True),
+        ("Familiarisation", True),
+        ("Block 1 of 2", True),  # right after the practice ended with Esc
+        ("Block 2 of 2", True),
+    ]
+    practice, corrections = screens[1][1], screens[2][1]
+    assert "the arrow keys" in practice and "Space" not in practice
+    assert corrections == (
+        "Whenever the robot does something you do not want, take over with the arrow keys "
+        "(Left and Right steer, Up speeds up, Down slows down), and press Enter, type why, and "
+        "press Enter again. It learns from both."
+    )
+    logged = [json.loads(line) for line in (out / "P01" / "events.jsonl").read_text().splitlines()]
+    titles = [e["title"] for e in logged if e["event"] == "screen"]
+    assert titles[-1] == "Thank you! Now the questions"  # what the window shows meanwhile
+    assert {"key": "escape", "typing": False} in [
+        {k: e[k] for k in ("key", "typing")} for e in logged if e["event"] == "key"
+    ]
+
+
+def test_a_missing_joystick_is_reported_before_the_first_screen(tmp_path, dummy_display, screens):
+    result = runner.invoke(
+        app, ["study", str(_study_plan(tmp_path)), "-p", "P01", "--input", "joystick",
+              "--out", str(tmp_path / "out")],
+    )  # fmt: skip
+    assert result.exit_code == 1
+    assert result.stderr.startswith("error: --input joystick: no joystick or wheel is connected")
+    assert screens == []
+
+
+def test_a_pause_that_splits_a_manoeuvre_is_warned_about_and_words_stay_where_typed(
+    tmp_path, schedule
+):
+    schedule({
+        10: [key("right")], 12: [key("right", down=False)],
+        14: [key("left")], 16: typed("Go round the cone."),  # typing lets go of the key
+    })  # fmt: skip
+    data, out = live(tmp_path, "--grace", "0")
+    assert data["corrections"] == [
+        {"steps": [11, 12], "words": None},
+        {"steps": [15, 16], "words": "Go round the cone."},
+    ]
+    logged = [json.loads(line) for line in (out / "events.jsonl").read_text().splitlines()]
+    split = [e for e in logged if e["event"] == "split"]
+    assert [(e["step"], e["correction"]) for e in split] == [(15, 2)]
+    warned = [e["text"] for e in logged if e["event"] == "warning"]
+    assert warned == [
+        "You paused, so this is a new correction (2); correction 1 was already learned, "
+        "with the words you gave during it"
+    ]
+
+
+def test_the_panel_says_when_words_had_no_effect():
+    from qlap_study.effects import words_effect
+
+    names = ["speed", "cone_distance"]
+    interp = {"gate": {"speed": 0.0, "cone_distance": 1.0}}
+    assert words_effect("Steer clear of the cone.", [0.0, 0.0], [0.0, 0.0], names, interp,
+                        None) == (
+        "no effect: your correction changed nothing the robot measures (ΔΦ = 0), so your "
+        "words had no effect either"
+    )  # fmt: skip
+    assert words_effect("Steer clear.", [0.0, 2.0], [0.0, 1.5], names, interp, None) == (
+        "changed cone distance; the words pointed at cone distance"
+    )
+    assert words_effect("Slow down.", [1.0, 0.0], [0.5, 0.0], names, interp, None) == (
+        "changed speed; the words pointed at cone distance, which did not change"
+    )
+    fallback = {"reason": "the backend timed out"}
+    assert words_effect("Hm.", [1.0, 0.0], [0.5, 0.0], names, None, fallback) == (
+        "changed speed from the movement alone: words not used (the backend timed out)"
+    )

@@ -39,6 +39,11 @@ TABLES: dict[str, Path] = {
     "sensitivity-finding": DOCS / "experiments.md",  # bench_sensitivity.py
     "robosuite-live": DOCS / "person-in-the-loop.md",  # bench_play_robosuite.py
     "real-model-driving": DOCS / "local-models.md",  # real_model_grid.py
+    "authors-phri": DOCS / "robosuite.md",  # bench_robosuite_authors.py
+    "authors-time": DOCS / "robosuite.md",  # bench_robosuite_authors.py
+    "authors-versions": DOCS / "robosuite.md",  # bench_robosuite_authors.py
+    "authors-rules": DOCS / "robosuite.md",  # bench_robosuite_authors.py
+    "robosuite-family": DOCS / "robosuite.md",  # bench_robosuite_family.py
 }
 
 

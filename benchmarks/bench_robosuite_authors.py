@@ -33,6 +33,8 @@ import numpy as np
 from readme_tables import ROOT, markdown_table, replace_table
 
 from qlap_cli import assemble, metrics, runner
+from qlap_cli.episode import Correction
+from qlap_cli.interpreter import Interpreter
 from qlap_cli.sweep.results import read_results
 
 SCENARIO = ROOT / "scenarios" / "robosuite" / "two_block_authors.yaml"
@@ -144,26 +146,47 @@ def time_table(rows: list[dict]) -> str:
     return markdown_table(header, out)
 
 
-def versions_table(paths: list[Path]) -> str:
-    rows = [
-        json.loads(line)
-        for p in paths
-        for line in p.read_text().splitlines()
-        if line.startswith("{")
+def versions_table(paths: list[Path], sweep: Path | None) -> str:
+    """Per seed and version: NMSE, its difference from the authors', and ΔΦ. ``sweep`` adds
+    the installed versions' rows from the check command's results (ΔΦ = (θ − θ⁰)/rate)."""
+    # The JSON lines among the script's output (robosuite's notices go to the same file).
+    lines = [line for p in paths for line in p.read_text().splitlines()]
+    rows = [json.loads(line) for line in lines if line.startswith("{")]
+    if sweep is not None:
+        import mujoco
+        import robosuite
+
+        scn = assemble.scenario(SCENARIO)
+        rate = scn.learning.rate("phri")
+        for seed, r in sweep_rows(sweep).items():
+            dphi = (np.array(r["weights"]) - scn.initial_weights) / rate
+            rows.append(
+                {"robosuite": robosuite.__version__, "mujoco": mujoco.__version__, "seed": seed}
+                | {"nmse": r["nmse"], "dphi": dphi.tolist()}
+            )
+    order = list(AUTHORS_NMSE)
+    rows.sort(key=lambda r: (order.index(r["seed"]) if r["seed"] in order else 99, r["robosuite"]))
+    out = [
+        [
+            "authors' code, robosuite 1.5.1, mujoco 3.3.0",
+            "674346514",
+            f"{AUTHORS_NMSE[674346514]:.5f}",
+            "0",
+            "+0.204, -0.308, +0.000, +0.000, +0.088, +0.025, -0.007",
+        ]
     ]
-    out = []
     for r in rows:
         theirs = AUTHORS_NMSE.get(r["seed"])
         out.append(
             [
-                f"robosuite {r['robosuite']}, mujoco {r['mujoco']}",
+                f"qlap, robosuite {r['robosuite']}, mujoco {r['mujoco']}",
                 str(r["seed"]),
                 f"{r['nmse']:.5f}",
                 f"{r['nmse'] - theirs:+.5f}" if theirs is not None else "—",
                 ", ".join(f"{x:+.3f}" for x in r["dphi"]),
             ]
         )
-    return markdown_table(["versions", "seed", "qlap NMSE", "minus the authors'", "ΔΦ"], out)
+    return markdown_table(["run", "seed", "NMSE", "minus the authors'", "ΔΦ"], out)
 
 
 FEATURES = (
@@ -177,32 +200,54 @@ FEATURES = (
 )
 
 
-def rules_table(sweep: Path) -> str:
-    rows = [r for r in read_results(sweep / "results.csv") if r.get("status") == "ok"]
-    if not rows:
-        raise SystemExit(f"{sweep / 'results.csv'}: no finished episodes to tabulate")
-    initial = assemble.scenario(SCENARIO)
-    theta0 = initial.initial_weights
-    truth = initial.ground_truth
-    e0 = theta0 / np.linalg.norm(theta0) - truth / np.linalg.norm(truth)
-    out = [
-        ["θ⁰ (no learning)", "1", f"{metrics.nmse(theta0, truth):.4f}", *(f"{x:+.3f}" for x in e0)]
-    ]
-    for method in dict.fromkeys(r["method"] for r in rows):
-        mine = [r for r in rows if r["method"] == method]
-        # pHRI ignores the words: its rows per utterance are one episode per seed, repeated.
-        episodes = {(r["seed"], r["utterance"] if method != "phri" else ""): r for r in mine}
-        values = np.array([r["nmse"] for r in episodes.values()])
-        sem = values.std(ddof=1) / np.sqrt(len(values)) if len(values) > 1 else 0.0
-        errors = [np.mean([float(r[f"err_{f}"]) for r in episodes.values()]) for f in FEATURES]
-        out.append(
-            [
-                method,
-                str(len(values)),
-                f"{values.mean():.4f} ± {sem:.4f}",
-                *(f"{x:+.3f}" for x in errors),
-            ]
-        )
+RULES = (
+    "phri",
+    "masked",
+    "language-only",
+    "quicklap",
+    "quicklap-reference",
+    "language-only-reference",
+    "no-context",
+    "oracle",
+)
+
+
+def rules_table(sweep: Path, rules: tuple[str, ...] = RULES) -> str:
+    """Every rule's final weights on each paper seed of a pHRI sweep, without simulating again.
+
+    The task has one correction, and until its update every rule's robot runs θ⁰ on the same
+    seed, so every rule sees exactly pHRI's ΔΦ (recovered from pHRI's final weights,
+    θ = θ⁰ + rate·ΔΦ) with the same words; its final weights are its update of θ⁰ (qlap's own
+    ``apply_rule`` with the mock interpreter). NMSE and the per-weight errors depend on the final
+    weights only (replay regret would need the episodes, which this table does not claim).
+    """
+    scn = assemble.scenario(SCENARIO)
+    theta0, truth = scn.initial_weights, scn.ground_truth
+    rate = scn.learning.rate("phri")
+    backend = assemble.backend(scn, "mock")
+    unit = truth / np.linalg.norm(truth)
+    e0 = theta0 / np.linalg.norm(theta0) - unit
+    out = [["θ⁰ (untaught)", "1", f"{metrics.nmse(theta0, truth):.4f}", *(f"{x:+.3f}" for x in e0)]]
+    by_seed = sweep_rows(sweep)
+    for name in rules:
+        upd = assemble.updater(name)
+        values, errors = [], []
+        for seed, row in by_seed.items():
+            dphi = (np.array(row["weights"]) - theta0) / rate
+            words = scn.utterances if upd.uses_language else [None]
+            interpret = None
+            if upd.uses_language:
+                interp = Interpreter(backend, scn.features, scn.environment, seed=seed)
+                interpret = runner.interpreter_reader(interp)
+            for utterance in words:
+                correction = Correction(0, 780, 790, dphi, utterance)
+                theta = runner.apply_rule(scn, upd, correction, theta0.copy(), interpret).after
+                values.append(metrics.nmse(theta, truth))
+                errors.append(theta / np.linalg.norm(theta) - unit)
+        v = np.array(values)
+        sem = v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else 0.0
+        cells = [name, str(len(v)), f"{v.mean():.4f} ± {sem:.4f}"]
+        out.append(cells + [f"{x:+.3f}" for x in np.mean(errors, axis=0)])
     return markdown_table(["rule", "n", "NMSE (mean ± SEM)", *FEATURES], out)
 
 
@@ -222,7 +267,7 @@ def main() -> None:
     if args.time:
         built["authors-time"] = time_table(time_episodes(args.time))
     if args.versions:
-        built["authors-versions"] = versions_table(args.versions)
+        built["authors-versions"] = versions_table(args.versions, args.sweep)
     if args.rules:
         built["authors-rules"] = rules_table(args.rules)
     if not built:

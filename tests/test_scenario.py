@@ -137,6 +137,7 @@ def test_scenarios_command_lists_the_builtins():
         "driving/cpc3",
         "driving/cpc4",
         "robosuite/two_block",
+        "robosuite/two_block_authors",
         "robosuite/two_block_long",
         "robosuite/two_block_uniform",
     ]

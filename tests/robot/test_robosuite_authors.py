@@ -2,6 +2,7 @@
 planner's gradient and model, their phase machine, and the reproduced pHRI episode (one seed,
 pinned against the authors' 0.14627)."""
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -119,26 +120,54 @@ def test_a_bad_velocity_option_names_the_field_and_the_choices():
     assert parse_settings({"ee_velocity": "measured"}, _error).ee_velocity == "measured"
 
 
-# The reproduction: one pHRI episode (about a minute) against the authors' own number.
-AUTHORS_PHRI = {674346514: 0.14627}
-REPRODUCED_PHRI = {674346514: 0.1462877}  # docs/robosuite.md, benchmarks/bench_robosuite_authors.py
+# The reproduction. The authors' values (robosuite_spec.md §14) and qlap's, per simulator
+# version (docs/robosuite.md); an episode takes about a minute on a busy machine, so only the
+# first paper seed runs unless QLAP_TEST_ALL_SEEDS=1.
+AUTHORS_PHRI = {
+    674346514: 0.14627,
+    471280259: 0.14625,
+    690665480: 0.14630,
+    328398200: 0.14627,
+    995266854: 0.14624,
+}
+REPRODUCED_PHRI = {
+    ("1.5.2", "3.9.0"): {
+        674346514: 0.14628773305273302,
+        471280259: 0.14626750779557066,
+        690665480: 0.14627343313186386,
+        328398200: 0.14627720593699012,
+        995266854: 0.14623906656835586,
+    },
+    ("1.5.1", "3.3.0"): {
+        674346514: 0.14627326623136733,
+        471280259: 0.14625712738989896,
+        690665480: 0.14630226713087588,
+    },
+}
 
 
-def test_phri_reproduces_the_authors_nmse_and_final_weights_on_the_first_paper_seed():
-    pytest.importorskip("robosuite")
+@pytest.mark.parametrize("seed", list(AUTHORS_PHRI))
+def test_phri_reproduces_the_authors_nmse_on_the_paper_seeds(seed):
+    if seed != 674346514 and not os.environ.get("QLAP_TEST_ALL_SEEDS"):
+        pytest.skip("one seed by default; QLAP_TEST_ALL_SEEDS=1 runs all five")
+    mujoco = pytest.importorskip("mujoco")
+    robosuite = pytest.importorskip("robosuite")
     from qlap_cli import assemble, metrics, runner
 
     scn = assemble.scenario(SCENARIO)
-    domain = assemble.domain(scn)
-    result = runner.run(scn, domain, assemble.updater("phri"), None, seed=674346514)
+    result = runner.run(scn, assemble.domain(scn), assemble.updater("phri"), None, seed=seed)
     nmse = metrics.nmse(result.final_weights, scn.ground_truth)
-    assert nmse == pytest.approx(REPRODUCED_PHRI[674346514], abs=1e-6)
-    assert abs(nmse - AUTHORS_PHRI[674346514]) < 1e-4
-    # The spec's table (§14): 0.102, 0.846, 1, 1, 20.044, 0.012, 0.996.
-    w = result.final_weights
-    np.testing.assert_allclose(
-        w, (0.102, 0.846, 1.0, 1.0, 20.044, 0.012, 0.996), atol=(2e-3, 1e-3, 0, 0, 1e-3, 1e-3, 5e-3)
-    )
+    assert abs(nmse - AUTHORS_PHRI[seed]) < 1e-4
+    pinned = REPRODUCED_PHRI.get((robosuite.__version__, mujoco.__version__), {})
+    if seed in pinned:
+        assert nmse == pytest.approx(pinned[seed], abs=1e-9)
+    if seed == 674346514:
+        # The spec's table (§14): 0.102, 0.846, 1, 1, 20.044, 0.012, 0.996.
+        np.testing.assert_allclose(
+            result.final_weights,
+            (0.102, 0.846, 1.0, 1.0, 20.044, 0.012, 0.996),
+            atol=(2e-3, 1e-3, 0, 0, 1e-3, 1e-3, 5e-3),
+        )
 
 
 def test_fast_step_gives_robosuites_step_to_rounding():

@@ -140,9 +140,11 @@ def time_table(rows: list[dict]) -> str:
                 f"{r['cpu_s']:.1f}",
                 f"{r['load']:.1f}",
                 f"{AUTHORS_SECONDS}" if r["attempt"] == "first" else "—",
+                f"{r['nmse']:.5f}",
             ]
         )
     header = ["pHRI episode, 1200 steps", "wall s", "CPU s", "load average", "authors' code, s"]
+    header.append("NMSE")
     return markdown_table(header, out)
 
 

@@ -112,6 +112,14 @@ def sha256(path: Path) -> str:
     return digest.hexdigest()
 
 
+def earlier_server(args: argparse.Namespace) -> dict:
+    """Which replies another server gave, when a recording moved servers part way."""
+    if not args.earlier_server:
+        return {}
+    keys = sorted(Path(args.earlier_keys).read_text().split())
+    return {"earlier_server": {"server": args.earlier_server, "replies": keys}}
+
+
 def pack(args: argparse.Namespace) -> None:
     from qlap_cli import __version__
     from qlap_cli.cache import pack_replies
@@ -127,6 +135,7 @@ def pack(args: argparse.Namespace) -> None:
         "model": args.model,
         "weights": {"file": Path(args.gguf).name, "sha256": sha256(Path(args.gguf))},
         "server": args.server,
+        **earlier_server(args),
         "backend": {"name": "local", "api_base": "http://127.0.0.1:11434/v1 (the default)"},
         "qlap": {"version": __version__, "commit": commit},
         "grid": blocks,
@@ -244,6 +253,8 @@ def main() -> None:
     pk.add_argument("--gguf", required=True, help="the model file (its sha256 is recorded)")
     pk.add_argument("--server", required=True, help="the server and its settings, as text")
     pk.add_argument("--to", required=True)
+    pk.add_argument("--earlier-server", help="the server that answered --earlier-keys' replies")
+    pk.add_argument("--earlier-keys", help="a file of reply keys (one a line) it answered")
     tb = steps.add_parser("table", help="replay a packed set offline and write the docs table")
     tb.add_argument("dataset")
     args = parser.parse_args()

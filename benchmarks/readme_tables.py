@@ -44,6 +44,9 @@ TABLES: dict[str, Path] = {
     "authors-versions": DOCS / "robosuite.md",  # bench_robosuite_authors.py
     "authors-rules": DOCS / "robosuite.md",  # bench_robosuite_authors.py
     "robosuite-family": DOCS / "robosuite.md",  # bench_robosuite_family.py
+    "findings-driving": DOCS / "statistics.md",  # findings.py
+    "findings-robustness-driving": DOCS / "statistics.md",  # findings.py
+    "findings-robustness-two_block": DOCS / "statistics.md",  # findings.py
 }
 
 

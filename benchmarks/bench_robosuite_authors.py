@@ -117,11 +117,12 @@ def nmse_table(zero: dict[int, dict], measured: dict[int, dict]) -> str:
                 "yes" if abs(diff) <= TOLERANCE else "**no**",
                 ", ".join(f"{x:.3f}" for x in r["weights"]),
                 ", ".join(f"{x:g}" for x in AUTHORS_WEIGHTS.get(seed, ())),
-                f"{m['nmse']:.5f}" if m else "—",
             ]
+            + ([f"{m['nmse']:.5f}" if m else "—"] if measured else [])
         )
     header = ["seed", "authors' NMSE", "qlap NMSE", "difference", f"within {TOLERANCE:g}"]
-    header += ["qlap final θ", "authors' final θ", "qlap, velocity measured"]
+    header += ["qlap final θ", "authors' final θ"]
+    header += ["qlap, ee_velocity measured"] if measured else []
     return markdown_table(header, per_seed)
 
 

@@ -164,12 +164,12 @@ def test_phri_reproduces_the_authors_nmse_on_the_paper_seeds(seed):
     if seed in pinned:
         assert nmse == pytest.approx(pinned[seed], abs=1e-9)
     if seed == 674346514:
-        # The spec's table (§14): 0.102, 0.846, 1, 1, 20.044, 0.012, 0.996.
-        np.testing.assert_allclose(
-            result.final_weights,
-            (0.102, 0.846, 1.0, 1.0, 20.044, 0.012, 0.996),
-            atol=(2e-3, 1e-3, 0, 0, 1e-3, 1e-3, 5e-3),
-        )
+        # The spec's table (§14): 0.102, 0.846, 1, 1, 20.044, 0.012, 0.996 (three decimals;
+        # height within 0.005: it is the simulator version's part, docs/robosuite.md).
+        spec = np.array((0.102, 0.846, 1.0, 1.0, 20.044, 0.012, 0.996))
+        tolerance = np.array((2e-3, 1e-3, 0.0, 0.0, 1e-3, 1e-3, 5e-3))
+        off = np.abs(result.final_weights - spec)
+        assert (off <= tolerance).all(), dict(zip(scn.feature_names, off.round(4), strict=True))
 
 
 def test_fast_step_gives_robosuites_step_to_rounding():

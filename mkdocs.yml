@@ -54,6 +54,8 @@ nav:
       - Simulated people: humans.md
       - Metrics: metrics.md
       - Parameter sweeps: sweeps.md
+      - Replicates, utterance sets, leak-free tuning, sensitivity: experiments.md
+      - How sure a table is (statistics): statistics.md
       - Ray clusters: ray.md
       - A 100 000-episode sweep: scale.md
       - Scenario files: scenarios.md

@@ -35,6 +35,15 @@ TABLES: dict[str, Path] = {
     "robosuite-two_block_uniform": DOCS / "robosuite.md",  # bench_robosuite_grid.py
     "robosuite-two_block_long": DOCS / "robosuite.md",  # bench_robosuite_grid.py
     "performance": DOCS / "performance.md",  # performance_table.py
+    "sensitivity": DOCS / "experiments.md",  # bench_sensitivity.py
+    "sensitivity-finding": DOCS / "experiments.md",  # bench_sensitivity.py
+    "robosuite-live": DOCS / "person-in-the-loop.md",  # bench_play_robosuite.py
+    "real-model-driving": DOCS / "local-models.md",  # real_model_grid.py
+    "authors-phri": DOCS / "robosuite.md",  # bench_robosuite_authors.py
+    "authors-time": DOCS / "robosuite.md",  # bench_robosuite_authors.py
+    "authors-versions": DOCS / "robosuite.md",  # bench_robosuite_authors.py
+    "authors-rules": DOCS / "robosuite.md",  # bench_robosuite_authors.py
+    "robosuite-family": DOCS / "robosuite.md",  # bench_robosuite_family.py
 }
 
 

@@ -59,7 +59,7 @@ def print_summary(data: dict[str, Any], console) -> None:
     from rich.table import Table
 
     labels = data["labels"]
-    spread = "mean [95 % bootstrap CI over distinct outcomes], n rows"
+    spread = "mean [95 % two-way bootstrap CI, utterances × seeds], n rows (distinct)"
     for group, metric, title in (
         ("scenario", "nmse", f"NMSE by scenario ({spread})"),
         (
@@ -198,10 +198,12 @@ def _print_tuned(data: dict[str, Any], console) -> None:
     from qlap_cli.sweep import tuning
 
     split = data["tune_on"]["split"]
-    table = Table(
-        title=f"Each rule at its setting chosen on {split} by {data['tune_by']} "
+    title = (
+        f"Each rule at its setting chosen on {split} by {data['tune_by']} "
         "(NMSE · replay regret · setting)"
     )
+    # As wide as its title, so the title stays on one line above narrow cells.
+    table = Table(title=title, min_width=min(len(title), 120))
     table.add_column("scenario")
     for m in data["methods"]:
         table.add_column(m, justify="right")
@@ -213,7 +215,9 @@ def _print_tuned(data: dict[str, Any], console) -> None:
             row.append(
                 "—"
                 if c is None
-                else f"{_cell(c)} · {_cell(c, 'replay_regret')}\n" + (c["overrides"] or "defaults")
+                else _lines(
+                    f"{_cell(c)}\n{_cell(c, 'replay_regret')}\n{c['overrides'] or 'defaults'}"
+                )
             )
         table.add_row(summary.with_human(name, human, data), *row)
     console.print(table)
@@ -235,7 +239,7 @@ def write_all(
 ) -> dict[str, Any]:
     """Summary JSON, the figures (unless not ``files``) and the terminal tables; the pairwise
     table compares every rule with ``against`` (default: the first rule)."""
-    data = summary.summarise(rows, tune_by, against, tune_on)
+    data = summary.summarise(rows, tune_by, against=against, tune_on=tune_on)
     if files:
         outputs.write_json(out_dir / "summary.json", data)
         if data["ok"]:

@@ -8,9 +8,11 @@ call them and docs/statistics.md explains them for a reader of those tables.
   utterance; in a layout the seed does not change, every seed replays the same episode), so
   every interval and test here runs over the *distinct* units, and says how many there were
   (:func:`effective_n`).
-* Intervals are scipy's bias-corrected and accelerated bootstrap of the mean
-  (:func:`bootstrap_ci`), with a fixed generator so a table rebuilt from the same rows is the
-  same to the last digit.
+* Intervals are scipy's bias-corrected and accelerated bootstrap of the mean, with a fixed
+  generator so a table rebuilt from the same rows is the same to the last digit: over
+  independent units (:func:`bootstrap_ci`), or over a crossed utterances × seeds table,
+  resampling its rows and columns independently (:func:`crossed_ci`), so seeds that copy
+  each other add no width.
 * A paired comparison (:func:`paired`) takes the two rules' outcomes on matched units (same
   scenario, utterance, seed, person and setting), and gives the mean difference, its interval,
   the probability of improvement (rliable's definition), the sign test's p-value, and a
@@ -28,11 +30,19 @@ import numpy as np
 
 #: Two-sided coverage of every interval.
 CONFIDENCE = 0.95
-#: Bootstrap resamples (scipy's default), drawn from a generator seeded with :data:`SEED`.
-RESAMPLES = 9999
+#: Bootstrap resamples, drawn from a generator seeded with :data:`SEED`: half scipy's default
+#: of 9999, since a sweep's summary draws hundreds of intervals (the README's driving grid
+#: about 600); across generator seeds the BCa endpoints then move by 1–2 % of the interval's
+#: width, about as much as at 9999.
+RESAMPLES = 4999
 SEED = 20260101
 #: Resamples held in memory at once: bounds memory at BATCH × units floats for big grids.
 BATCH = 500
+
+#: The fewest distinct units an interval is drawn from. Below six, even a clean sweep of wins
+#: cannot reach p < 0.05 on the two-sided sign test (2 · 2⁻⁵ = 0.0625), and a bootstrap of so
+#: few values covers far less than it claims.
+MIN_UNITS = 6
 
 BETTER, WORSE, NOISE, UNDETERMINED = "better", "worse", "within noise", "undetermined"
 
@@ -51,7 +61,7 @@ def effective_n(values: Sequence[float]) -> int:
 
 def bootstrap_ci(values: Sequence[float]) -> tuple[float, float] | None:
     """The 95 % BCa bootstrap interval of the mean of ``values`` (copies counted once), or
-    ``None`` with fewer than two distinct values (no spread to judge by).
+    ``None`` with fewer than :data:`MIN_UNITS` distinct values.
 
     Where BCa is undefined (its acceleration divides by zero on some two-valued samples) the
     percentile interval of the same resamples is used.
@@ -61,10 +71,10 @@ def bootstrap_ci(values: Sequence[float]) -> tuple[float, float] | None:
 
 def _bootstrap(units: np.ndarray) -> tuple[float, float] | None:
     """The interval of the mean of ``units`` as they are (each one independent evidence), or
-    ``None`` when they do not vary."""
+    ``None`` when there are fewer than :data:`MIN_UNITS` or they do not vary."""
     from scipy import stats
 
-    if np.unique(units).size < 2:
+    if units.size < MIN_UNITS or np.unique(units).size < 2:
         return None
     for method in ("BCa", "percentile"):
         with warnings.catch_warnings():
@@ -75,6 +85,70 @@ def _bootstrap(units: np.ndarray) -> tuple[float, float] | None:
                 confidence_level=CONFIDENCE,
                 n_resamples=RESAMPLES,
                 batch=BATCH,
+                method=method,
+                rng=np.random.default_rng(SEED),
+            )
+        low, high = (float(x) for x in result.confidence_interval)
+        if math.isfinite(low) and math.isfinite(high):
+            return low, high
+    return None
+
+
+def table(values: Sequence[float], rows: Sequence[object], cols: Sequence[object]) -> np.ndarray:
+    """``values`` laid out as a rows × columns table (utterances × seeds, say) by their
+    ``rows`` and ``cols`` labels; a cell no value fills is NaN, a label given twice keeps the
+    last value."""
+    row_index = {r: i for i, r in enumerate(dict.fromkeys(rows))}
+    col_index = {c: j for j, c in enumerate(dict.fromkeys(cols))}
+    out = np.full((len(row_index), len(col_index)), np.nan)
+    for v, r, c in zip(values, rows, cols, strict=True):
+        out[row_index[r], col_index[c]] = v
+    return out
+
+
+def independent_units(grid: np.ndarray) -> int:
+    """How many independent units a rows × columns table of outcomes holds: its distinct
+    rows or its distinct columns, whichever are more (seeds that repeat each other add
+    nothing to six utterances; utterances a rule ignores add nothing to its seeds)."""
+    rows = {tuple(r) for r in grid.tolist()}
+    cols = {tuple(c) for c in grid.T.tolist()}
+    return max(len(rows), len(cols))
+
+
+def crossed_ci(grid: np.ndarray) -> tuple[float, float] | None:
+    """The 95 % BCa interval of the mean of a rows × columns table of outcomes (utterances ×
+    seeds), resampling rows and columns independently: the two-way ("pigeonhole") bootstrap
+    for a crossed design, through :func:`scipy.stats.bootstrap` on the row and column
+    indices. Seeds that are copies of each other add no width, and neither do utterances a
+    rule ignores; each factor contributes the spread it has.
+
+    Rows or columns with a missing cell are left out; ``None`` with fewer than
+    :data:`MIN_UNITS` independent units (:func:`independent_units`) or no spread.
+    """
+    from scipy import stats
+
+    m = np.asarray(grid, dtype=float)
+    m = m[:, np.all(np.isfinite(m), axis=0)] if m.size else m
+    m = m[np.all(np.isfinite(m), axis=1)] if m.size else m
+    if m.size == 0 or independent_units(m) < MIN_UNITS or np.unique(m).size < 2:
+        return None
+    if 1 in m.shape:  # one utterance or one seed: the other factor's distinct outcomes
+        return _bootstrap(distinct(m.ravel()))
+
+    def mean_of(r: np.ndarray, c: np.ndarray, axis: int = -1) -> np.ndarray:
+        return m[r[..., :, None], c[..., None, :]].mean(axis=(-2, -1))
+
+    indices = (np.arange(m.shape[0]), np.arange(m.shape[1]))
+    for method in ("BCa", "percentile"):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            result = stats.bootstrap(
+                indices,
+                mean_of,
+                vectorized=True,
+                confidence_level=CONFIDENCE,
+                n_resamples=RESAMPLES,
+                batch=max(1, 5_000_000 // m.size),
                 method=method,
                 rng=np.random.default_rng(SEED),
             )
@@ -124,7 +198,8 @@ def probability_of_improvement(rule: Sequence[float], reference: Sequence[float]
 
 def verdict(ci: tuple[float, float] | None) -> str:
     """``better`` when the whole interval of (rule − reference) is below 0 (lower is better),
-    ``worse`` when it is above, ``within noise`` when it holds 0, ``undetermined`` without one."""
+    ``worse`` when it is above, ``within noise`` when it holds 0, ``undetermined`` without one
+    (fewer than :data:`MIN_UNITS` distinct units, or every one gave the same difference)."""
     if ci is None:
         return UNDETERMINED
     low, high = ci
@@ -162,14 +237,23 @@ class Paired:
 
 
 def paired(
-    rule: Sequence[float], reference: Sequence[float], *, lower_is_better: bool = True
+    rule: Sequence[float],
+    reference: Sequence[float],
+    *,
+    lower_is_better: bool = True,
+    rows: Sequence[object] | None = None,
+    cols: Sequence[object] | None = None,
 ) -> Paired:
     """Compare ``rule`` with ``reference``, matched unit by unit (the two sequences are
     aligned; pairs with a non-finite side are dropped).
 
-    A pair that repeats another exactly is one outcome seen twice and counts once. With
-    ``lower_is_better`` false the metric is negated first, so ``better`` still means better
-    (``diff`` keeps the metric's own sign).
+    Without ``rows`` and ``cols`` every distinct pair is an independent unit (a pair that
+    repeats another exactly is one outcome seen twice). With them, the units are a crossed
+    table, ``rows`` (utterances) × ``cols`` (seeds): the interval is the two-way bootstrap
+    (:func:`crossed_ci`) and the sign test runs over the row means (each utterance averaged
+    over its seeds), or over the column means when the rows do not differ (a pair of rules
+    that ignore the words). With ``lower_is_better`` false the metric is negated first, so
+    ``better`` still means better (``diff`` keeps the metric's own sign).
     """
     x = np.asarray(rule, dtype=float)
     y = np.asarray(reference, dtype=float)
@@ -181,18 +265,27 @@ def paired(
     ux = np.array([p[0] for p in pairs], dtype=float)
     uy = np.array([p[1] for p in pairs], dtype=float)
     sign = 1.0 if lower_is_better else -1.0
-    d = ux - uy
-    if d.size == 0:
+    if not pairs:
         return Paired(math.nan, None, 0, 0, math.nan, math.nan, UNDETERMINED)
-    ci = _bootstrap(d)
+    if rows is None or cols is None:
+        d = ux - uy
+        diff, ci, p_value = float(np.mean(d)), _bootstrap(d), sign_test(d)
+    else:
+        r = [v for v, k in zip(rows, keep, strict=True) if k]
+        c = [v for v, k in zip(cols, keep, strict=True) if k]
+        grid = table(x - y, r, c)
+        diff, ci = float(np.nanmean(grid)), crossed_ci(grid)
+        row_means, col_means = np.nanmean(grid, axis=1), np.nanmean(grid, axis=0)
+        distinct_rows = len({tuple(v) for v in grid.tolist()})
+        p_value = sign_test(row_means if distinct_rows > 1 else col_means)
     oriented = None if ci is None else tuple(sorted((sign * ci[0], sign * ci[1])))
     return Paired(
-        diff=float(np.mean(d)),
+        diff=diff,
         ci=ci,
         n=int(x.size),
         n_effective=len(pairs),
         p_improve=probability_of_improvement(sign * ux, sign * uy),
-        p_value=sign_test(d),
+        p_value=p_value,
         verdict=verdict(oriented),
     )
 

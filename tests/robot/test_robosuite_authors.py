@@ -142,6 +142,8 @@ REPRODUCED_PHRI = {
         674346514: 0.14627326623136733,
         471280259: 0.14625712738989896,
         690665480: 0.14630226713087588,
+        328398200: 0.1462768172149648,
+        995266854: 0.1462419795419243,
     },
 }
 
@@ -162,12 +164,12 @@ def test_phri_reproduces_the_authors_nmse_on_the_paper_seeds(seed):
     if seed in pinned:
         assert nmse == pytest.approx(pinned[seed], abs=1e-9)
     if seed == 674346514:
-        # The spec's table (§14): 0.102, 0.846, 1, 1, 20.044, 0.012, 0.996.
-        np.testing.assert_allclose(
-            result.final_weights,
-            (0.102, 0.846, 1.0, 1.0, 20.044, 0.012, 0.996),
-            atol=(2e-3, 1e-3, 0, 0, 1e-3, 1e-3, 5e-3),
-        )
+        # The spec's table (§14): 0.102, 0.846, 1, 1, 20.044, 0.012, 0.996 (three decimals;
+        # height within 0.005: it is the simulator version's part, docs/robosuite.md).
+        spec = np.array((0.102, 0.846, 1.0, 1.0, 20.044, 0.012, 0.996))
+        tolerance = np.array((2e-3, 1e-3, 0.0, 0.0, 1e-3, 1e-3, 5e-3))
+        off = np.abs(result.final_weights - spec)
+        assert (off <= tolerance).all(), dict(zip(scn.feature_names, off.round(4), strict=True))
 
 
 def test_fast_step_gives_robosuites_step_to_rounding():

@@ -518,3 +518,26 @@ def test_the_panel_says_when_words_had_no_effect():
     assert words_effect("Hm.", [1.0, 0.0], [0.5, 0.0], names, None, fallback) == (
         "changed speed from the movement alone: words not used (the backend timed out)"
     )
+
+
+def test_hidden_weights_are_not_drawn(tmp_path, dummy_display):
+    from qlap_cli import assemble
+    from qlap_cli.episode import Moment
+    from qlap_study.window import Window
+
+    scn = assemble.scenario(short_scenario(tmp_path))
+    dom = assemble.domain(scn)
+    window = Window("test", speed=1000)
+    try:
+        window.prepare(scn, "Algorithm 1")
+        window.start(scn, dom)
+        world = dom.reset(scn.seed)
+        window.show(Moment(1, world, scn.initial_weights, False, None))
+        bar = (120, 150, 210)  # the θ bars' blue
+        window.draw()
+        assert (pygame.surfarray.array3d(window.screen) == bar).all(axis=2).any()
+        window.show_weights = False
+        window.draw()
+        assert not (pygame.surfarray.array3d(window.screen) == bar).all(axis=2).any()
+    finally:
+        window.close()

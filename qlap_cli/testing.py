@@ -45,6 +45,16 @@ def one_line_error(result: Any) -> str:
     return lines[0]
 
 
+def invoke(args: list[str], **kwargs: Any) -> Any:
+    """``qlap ARGS`` run in-process (a ``typer.testing.CliRunner`` result: ``exit_code``,
+    ``stdout``, ``stderr``); ``kwargs`` go to ``CliRunner.invoke`` (``input=``, ``env=``)."""
+    from typer.testing import CliRunner
+
+    from qlap_cli.cli import app
+
+    return CliRunner().invoke(app, args, **kwargs)
+
+
 @contextmanager
 def registered(plugin: Any, name: str | None = None) -> Iterator[Any]:
     """``plugin`` (a module or object with hooks) registered with qlap for the block, as if it

@@ -5,7 +5,7 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-from qlap_cli.hookspecs import hookimpl
+from qlap_cli.api import hookimpl
 
 
 @hookimpl

@@ -2,9 +2,7 @@
 
 import numpy as np
 
-from qlap_cli import hookimpl, rules
-from qlap_cli.backends import LanguageBackend, StageResult
-from qlap_cli.updaters import Param, Updater
+from qlap_cli.api import LanguageBackend, Param, StageResult, Updater, hookimpl, scaled
 
 
 def _signed_step(inputs):
@@ -13,7 +11,7 @@ def _signed_step(inputs):
 
 
 #: QuickLAP's update times ``learning.damping`` (0.5 unless the scenario sets it, at most 1).
-DAMPED = rules.scaled(
+DAMPED = scaled(
     "quicklap",
     Param("damping", 0.5, low=0.0, high=1.0, description="fraction of QuickLAP's step"),
     name="damped-quicklap",

@@ -3,7 +3,7 @@ only for the gymnasium environment and pictures)."""
 
 from __future__ import annotations
 
-from qlap_cli.hookspecs import hookimpl
+from qlap_cli.api import hookimpl
 from qlap_driving.world import FEATURES
 
 

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.scenario import Scenario
+from qlap_cli.api import Scenario
 from qlap_driving import dynamics, kernel
 from qlap_driving.dynamics import CarState
 from qlap_driving.features import FeatureModel

@@ -57,9 +57,7 @@ from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark, Obstacle, RoadObject
 
-from qlap_cli.assemble import scenario as load_scenario
-from qlap_cli.errors import QlapError
-from qlap_cli.scenario import Scenario
+from qlap_cli.api import QlapError, Scenario, load_scenario
 from qlap_driving.domain import DrivingDomain
 from qlap_driving.dynamics import CarState
 from qlap_driving.world import Obstacle as SceneObstacle

@@ -21,12 +21,12 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from qlap_cli.errors import MissingExtraError, QlapError
+from qlap_cli.api import MissingExtraError, QlapError
 from qlap_driving.domain import DrivingDomain
 from qlap_driving.dynamics import CarState
 
 if TYPE_CHECKING:
-    from qlap_cli.runner import RunResult
+    from qlap_cli.api import RunResult
 
 SUFFIXES = (".png", ".gif")
 

@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from qlap_cli.fields import ErrorFactory, FieldReader, short
+from qlap_cli.api import ErrorFactory, FieldReader, short
 
 FEATURES = (
     "speed_desirability",

@@ -2,9 +2,7 @@
 
 from __future__ import annotations
 
-from qlap_cli.hookspecs import hookimpl
-from qlap_cli.humans import HumanModel
-from qlap_cli.updaters import Param
+from qlap_cli.api import HumanModel, Param, hookimpl
 from qlap_humans import models
 
 

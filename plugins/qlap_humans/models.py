@@ -14,10 +14,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.episode import SimulatedExpert
-from qlap_cli.errors import QlapError
-from qlap_cli.humans import HumanContext
-from qlap_cli.scenario import Scenario
+from qlap_cli.api import HumanContext, QlapError, Scenario, SimulatedExpert
 from qlap_humans import phrases
 
 

@@ -9,8 +9,7 @@ from typing import Any
 import numpy as np
 import yaml
 
-from qlap_cli.errors import QlapError
-from qlap_cli.scenario import FeatureSpec
+from qlap_cli.api import FeatureSpec, QlapError
 
 BANK = "humans.yaml"
 MORE, LESS = "more", "less"

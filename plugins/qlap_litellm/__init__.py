@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from qlap_cli.hookspecs import hookimpl
+from qlap_cli.api import hookimpl
 
 
 @hookimpl

@@ -32,12 +32,22 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, ClassVar
 
-from qlap_cli import keys
-from qlap_cli.backends import StageResult
-from qlap_cli.cache import ReplyCache, default_cache_dir, request_key
-from qlap_cli.chat import ChatBackend, ReplyFormat
-from qlap_cli.errors import BackendError, MissingExtraError, QlapError
-from qlap_cli.interpretation import InterpretationRequest
+from qlap_cli.api import (
+    BackendError,
+    ChatBackend,
+    InterpretationRequest,
+    MissingExtraError,
+    MissingKeyError,
+    QlapError,
+    ReplyCache,
+    ReplyFormat,
+    StageResult,
+    default_cache_dir,
+    known_secrets,
+    request_key,
+    resolve_key,
+    scrub,
+)
 from qlap_litellm.breaker import BREAKER
 
 OLLAMA_API_BASE = "http://127.0.0.1:11434/v1"
@@ -180,7 +190,7 @@ class LiteLLMBackend(ChatBackend):
             self.cache = ReplyCache(cache_dir or default_cache_dir(), offline=offline, flag=flag)
         # Everything that must never leak into a reply or a message: our key, stored keys and
         # any secret-looking environment value litellm may have read on its own.
-        secrets = set(keys.known_secrets())
+        secrets = set(known_secrets())
         if api_key:
             secrets.add(api_key)
         self._secrets = tuple(sorted(secrets, key=len, reverse=True))
@@ -418,7 +428,7 @@ class LiteLLMBackend(ChatBackend):
 
     def scrub(self, text: str) -> str:
         """``text`` with every known secret, key-shaped string and URL password removed."""
-        text = keys.scrub(text, self._secrets)
+        text = scrub(text, self._secrets)
         return _URL_USER.sub(r"\1***@", _SECRET_SHAPE.sub("***", text))
 
     def _explain(self, err: Exception, attempts: int) -> str:
@@ -592,12 +602,12 @@ class OpenAIBackend(LiteLLMBackend):
         model = model or self.default_model
         api_base = _check_api_base(api_base)
         self.provider = _provider(model)
-        api_key = keys.resolve_key(self.provider, _key_env_vars(self.provider))
+        api_key = resolve_key(self.provider, _key_env_vars(self.provider))
         if api_key is None and not offline:
             env = _litellm(self.name).validate_environment(model=model)
             # Providers with credentials other than one key (AWS, Vertex) pass this check.
             if not env.get("keys_in_environment") and env.get("missing_keys"):
-                raise keys.MissingKeyError(self.name, self.provider, env["missing_keys"])
+                raise MissingKeyError(self.name, self.provider, env["missing_keys"])
         super().__init__(
             model=model,
             api_base=api_base,
@@ -615,9 +625,9 @@ class OpenAIBackend(LiteLLMBackend):
             raise QlapError(f"--audio {path}: cannot read the file ({err.strerror})") from None
         # Whisper is OpenAI's, whatever provider serves the chat model.
         same = self.provider == "openai"
-        api_key = self._api_key if same else keys.resolve_key("openai", ("OPENAI_API_KEY",))
+        api_key = self._api_key if same else resolve_key("openai", ("OPENAI_API_KEY",))
         if api_key is None and not self.offline:
-            raise keys.MissingKeyError(f"{self.name} (speech)", "openai", ["OPENAI_API_KEY"])
+            raise MissingKeyError(f"{self.name} (speech)", "openai", ["OPENAI_API_KEY"])
         request = {
             "kind": "transcription",
             "model": self.transcription_model,

@@ -6,8 +6,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from qlap_cli.backends import LanguageBackend, StageResult
-from qlap_cli.interpretation import InterpretationRequest
+from qlap_cli.api import InterpretationRequest, LanguageBackend, StageResult
 from qlap_mock.interpreter import UNATTENDED_CONFIDENCE, Reading, interpret
 
 

@@ -26,7 +26,7 @@ from dataclasses import dataclass
 from functools import lru_cache
 from typing import Any
 
-from qlap_cli.scenario import FeatureSpec
+from qlap_cli.api import FeatureSpec
 
 # Output scale: the paper's LM_pref prompt asks for mu between 0 and 6.
 MU_MIN, MU_MAX = 1.0, 6.0

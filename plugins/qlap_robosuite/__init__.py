@@ -6,7 +6,7 @@ is built (``pip install -e ".[robot]"``).
 
 from __future__ import annotations
 
-from qlap_cli.hookspecs import hookimpl
+from qlap_cli.api import hookimpl
 from qlap_robosuite.config import FEATURES
 
 

@@ -12,7 +12,7 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, fields
 from typing import Any
 
-from qlap_cli.fields import ErrorFactory, FieldReader
+from qlap_cli.api import ErrorFactory, FieldReader
 
 FEATURES = (
     "green_clearance",

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.scenario import Scenario
+from qlap_cli.api import Scenario
 from qlap_robosuite.config import TABLE_TOP, TaskConfig, parse_task
 from qlap_robosuite.env import Kinematics, QlapTwoBlockPickPlace
 from qlap_robosuite.features import FeatureModel, Layout

@@ -11,7 +11,7 @@ report. pygame, the simulators and the microphone are imported only when a comma
 
 from __future__ import annotations
 
-from qlap_cli.hookspecs import hookimpl
+from qlap_cli.api import hookimpl
 
 
 @hookimpl

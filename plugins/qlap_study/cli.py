@@ -9,15 +9,10 @@ from typing import Annotated, Any
 import typer
 from typer.core import TyperGroup
 
-from qlap_cli import assemble
-from qlap_cli.cli.common import (
-    ApiBaseOpt,
-    BackendOpt,
-    CacheOpt,
-    ModelOpt,
-    NoCacheOpt,
-    OfflineOpt,
-    backend_settings,
+from qlap_cli.api import (
+    DEFAULT_BACKEND,
+    BackendChoice,
+    backend_options,
     echo_json,
     make_console,
     user_errors,
@@ -65,17 +60,13 @@ JoystickAxesOpt = Annotated[
 
 
 @user_errors
+@backend_options
 def play_command(
     scenario: Annotated[str, typer.Argument(help="Scenario YAML (a path, or a built-in name).")],
     method: Annotated[
         str, typer.Option("--method", "-m", help="Learning rule (see `qlap plugins`).")
     ] = "quicklap",
-    backend: BackendOpt = None,
-    model: ModelOpt = None,
-    api_base: ApiBaseOpt = None,
-    cache: CacheOpt = None,
-    no_cache: NoCacheOpt = False,
-    offline: OfflineOpt = False,
+    backend: BackendChoice = DEFAULT_BACKEND,
     input_spec: InputOpt = "keyboard",
     headless: HeadlessOpt = False,
     speech: SpeechOpt = False,
@@ -100,13 +91,12 @@ def play_command(
     """Correct the robot yourself, live: it drives with its current weights, you take over
     with the keyboard, a joystick or a SpaceMouse, say or type what you mean, and the rule
     updates its weights. Esc ends the session (the robot finishes the episode alone)."""
-    from qlap_cli.cli.run import print_run
+    from qlap_cli.api import load_scenario, print_run, rule_option
     from qlap_study import play
 
-    scn = assemble.scenario(scenario)
-    upd = assemble.updater_option(method, "--method")
-    settings = backend_settings(model, api_base, cache, no_cache, offline)
-    lm = assemble.backend(scn, backend, **settings) if upd.uses_language or speech else None
+    scn = load_scenario(scenario)
+    upd = rule_option(method, "--method")
+    lm = backend.build(scn) if upd.uses_language or speech else None
     options = play.Options(
         input=play.InputSpec.parse(input_spec),
         headless=headless,
@@ -133,35 +123,30 @@ def _print_words(data: dict[str, Any]) -> None:
 
 
 @user_errors
+@backend_options
 def replay_command(
     directory: Annotated[str, typer.Argument(help="A session folder (qlap play --out).")],
     methods: Annotated[
         str, typer.Option("--methods", help="Comma-separated rules to re-apply, e.g. phri,masked.")
     ],
-    backend: BackendOpt = None,
-    model: ModelOpt = None,
-    api_base: ApiBaseOpt = None,
-    cache: CacheOpt = None,
-    no_cache: NoCacheOpt = False,
-    offline: OfflineOpt = False,
+    backend: BackendChoice = DEFAULT_BACKEND,
     as_json: Annotated[bool, typer.Option("--json", help="Print replay.json.")] = False,
 ) -> None:
     """Re-apply rules to a recorded session, open loop: the recorded ΔΦ of each correction
     and its words (re-interpreted, or reused where the request is the live one). Writes
     replay.json into the folder."""
-    from qlap_cli import outputs
+    from qlap_cli.api import rule_list, write_json
     from qlap_study import replay, session
 
     folder = Path(directory)
     data = session.read_session(folder)
     scn = session.session_scenario(folder, data)
-    upds = assemble.method_list(methods)
-    settings = backend_settings(model, api_base, cache, no_cache, offline)
+    upds = rule_list(methods)
     lm = None
     if any(u.uses_language for u in upds):
-        lm = assemble.backend(scn, backend or data["backend"].get("backend"), **settings)
+        lm = backend.build(scn, data["backend"].get("backend"))
     report = replay.replay(data, scn, upds, lm)
-    outputs.write_json(folder / replay.REPLAY, report)
+    write_json(folder / replay.REPLAY, report)
     if as_json:
         echo_json(report)
     else:

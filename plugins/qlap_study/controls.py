@@ -12,7 +12,7 @@ from typing import Any, Protocol
 
 import numpy as np
 
-from qlap_cli.errors import QlapError
+from qlap_cli.api import QlapError
 
 
 @dataclass(frozen=True)

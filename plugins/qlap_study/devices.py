@@ -11,7 +11,7 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
-from qlap_cli.errors import MissingExtraError, QlapError
+from qlap_cli.api import MissingExtraError, QlapError
 from qlap_study.controls import Axes
 
 # Keys by name (pygame's key names), so this module imports without pygame.

@@ -16,9 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli import runner
-from qlap_cli.episode import Moment, Person
-from qlap_cli.errors import QlapError
+from qlap_cli.api import Moment, Person, QlapError, RunResult, Update
 from qlap_study.session import SessionLog, TimedBackend
 
 LIVE_INPUTS = ("keyboard", "joystick", "spacemouse")
@@ -78,7 +76,7 @@ class Watched:
         if self.window is not None:
             self.window.show(moment)
 
-    def updated(self, update: runner.Update) -> None:
+    def updated(self, update: Update) -> None:
         self.log.paused(update.correction.index + 1, time.perf_counter() - self._thinking_since)
         self.log.update_in_progress = None
         if self.window is not None:
@@ -96,19 +94,22 @@ def play(
     seed: int | None = None,
     window: Any | None = None,
     progress: Any | None = None,
-) -> runner.RunResult:
+) -> RunResult:
     """Run one episode with ``person`` correcting; ``log`` collects their side of it."""
+    from qlap_cli.api import evaluate
+
     timed = TimedBackend(backend, log) if backend is not None else None
     watched = Watched(person, log, window)
     if window is not None:
         window.start(scn, domain)
-    return runner.run(
+    return evaluate(
         scn,
-        domain,
         updater,
         timed,
+        watched,
+        domain=domain,
         seed=seed,
-        person=watched,
+        replay=False,
         progress=progress,
         observe=watched.observe,
         on_update=watched.updated,
@@ -130,7 +131,7 @@ class Options:
 
 def session_folder(out: str | None, scenario: str, method: str) -> Path:
     """``--out`` as a new, writable session folder (default: a timestamped one)."""
-    from qlap_cli import outputs
+    from qlap_cli.api import output_dir
     from qlap_study.session import check_new_folder
 
     if out is None:
@@ -138,7 +139,7 @@ def session_folder(out: str | None, scenario: str, method: str) -> Path:
         out = str(Path("qlap-sessions") / f"{stamp}-{scenario}-{method}")
     path = Path(out)
     check_new_folder(path)
-    return outputs.output_dir(path)
+    return output_dir(path)
 
 
 def run_block(
@@ -157,8 +158,7 @@ def run_block(
     """One session from start to folder: build the person for ``options`` (and a window,
     unless headless or given one, which then stays open), run it, write ``out``.
     ``label`` is what the window calls the method (the study hides the real name)."""
-    from qlap_cli import assemble
-    from qlap_cli.progress import EpisodeProgress
+    from qlap_cli.api import EpisodeProgress, build_domain
     from qlap_study.session import check_new_folder, write_session
 
     check_new_folder(out)
@@ -184,7 +184,7 @@ def run_block(
     try:
         if window is not None:
             window.prepare(scn, label)
-        dom = domain if domain is not None else assemble.domain(scn)
+        dom = domain if domain is not None else build_domain(scn)
         person = _person(spec, scn, dom, log, options, window, speech)
         if window is None:
             with EpisodeProgress(scn.episode.steps, f"{scn.name} {updater.name}") as advance:
@@ -233,7 +233,7 @@ def _person(
 def watch(window: Any, scn: Any, domain: Any, weights: Any, title: str) -> None:
     """Let the person watch the robot drive with ``weights``, no corrections (a study's
     demonstration and learned-behaviour stages); Enter skips to the end."""
-    from qlap_cli.episode import run_episode
+    from qlap_cli.api import run_episode
     from qlap_study.persons import Spectator
 
     def never(correction: Any, theta: np.ndarray) -> np.ndarray:

@@ -19,13 +19,21 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli import metrics, plugins
-from qlap_cli.episode import Correction
-from qlap_cli.errors import InterpretationError, QlapError
-from qlap_cli.interpretation import Interpretation
-from qlap_cli.interpreter import Interpreter
-from qlap_cli.runner import Interpret, apply_rule, interpreter_reader
-from qlap_cli.updaters import Updater
+from qlap_cli.api import (
+    Correction,
+    Interpret,
+    Interpretation,
+    InterpretationError,
+    Interpreter,
+    QlapError,
+    Updater,
+    apply_rule,
+    get_rule,
+    interpreter_reader,
+    nmse,
+    nmse_mean,
+    rule_names,
+)
 
 REPLAY = "replay.json"
 
@@ -51,8 +59,7 @@ def replay(
         for i, (c, d) in enumerate(zip(data["corrections"], data["dphi_per_update"], strict=True))
     ]
     live = [initial, *(np.array(w, dtype=float) for w in data["weights_per_update"])]
-    registry = plugins.updaters()
-    live_rule = registry.get(data["method"]).load() if data["method"] in registry else None
+    live_rule = get_rule(data["method"]) if data["method"] in rule_names() else None
     reasons = {f["update"]: f["reason"] for f in data.get("fallbacks", [])}
     fresh = None
     if backend is not None:
@@ -87,9 +94,9 @@ def replay(
                 "method": upd.name,
                 "final_weights": scn.weights_dict(theta),
                 "weights_per_update": [list(map(float, w)) for w in weights],
-                "nmse": metrics.nmse(theta, truth),
-                "nmse_mean": metrics.nmse_mean(theta, truth),
-                "nmse_per_update": [metrics.nmse(w, truth) for w in weights],
+                "nmse": nmse(theta, truth),
+                "nmse_mean": nmse_mean(theta, truth),
+                "nmse_per_update": [nmse(w, truth) for w in weights],
                 "interpretations_reused": reused,
                 "fallbacks": fallbacks,
             }

@@ -17,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.errors import QlapError
+from qlap_cli.api import QlapError
 from qlap_study.session import SessionLog
 
 KEYS = ("step", "control", "say")

@@ -20,9 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.backends import LanguageBackend, StageResult
-from qlap_cli.errors import QlapError
-from qlap_cli.interpretation import InterpretationRequest
+from qlap_cli.api import InterpretationRequest, LanguageBackend, QlapError, StageResult
 
 SESSION = "session.json"
 TRACE = "trace.csv"
@@ -139,7 +137,7 @@ def write_session(
 ) -> dict[str, Any]:
     """Write ``session.json``, ``trace.csv`` and ``scenario.yaml`` into ``out``; returns the
     session data."""
-    from qlap_cli import outputs
+    from qlap_cli.api import atomic_write_text, csv_text, write_json
 
     data = {
         "kind": "qlap-session",
@@ -150,9 +148,9 @@ def write_session(
     }
     scn = result.scenario
     if scn.path is not None and Path(scn.path).is_file():
-        outputs.atomic_write_text(out / SCENARIO_COPY, Path(scn.path).read_text(encoding="utf-8"))
-    outputs.atomic_write_text(out / TRACE, outputs.csv_text(result.trace_rows()))
-    outputs.write_json(out / SESSION, data)
+        atomic_write_text(out / SCENARIO_COPY, Path(scn.path).read_text(encoding="utf-8"))
+    atomic_write_text(out / TRACE, csv_text(result.trace_rows()))
+    write_json(out / SESSION, data)
     return data
 
 
@@ -176,14 +174,14 @@ def read_session(folder: Path) -> dict[str, Any]:
 
 def session_scenario(folder: Path, data: Mapping[str, Any]) -> Any:
     """The scenario a session ran: its own copy first, else the path it recorded."""
-    from qlap_cli import assemble
+    from qlap_cli.api import load_scenario
 
     copy = folder / SCENARIO_COPY
     if copy.is_file():
-        return assemble.scenario(copy)
+        return load_scenario(copy)
     recorded = data.get("scenario_path")
     if recorded and Path(recorded).is_file():
-        return assemble.scenario(recorded)
+        return load_scenario(recorded)
     raise QlapError(
         f"{folder}: has no {SCENARIO_COPY} and its scenario {recorded!r} is gone; "
         f"copy the scenario file into the folder as {SCENARIO_COPY}"

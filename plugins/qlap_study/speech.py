@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.errors import MissingExtraError, QlapError
+from qlap_cli.api import MissingExtraError, QlapError
 from qlap_study.session import AUDIO
 
 RATE = 16_000  # Whisper's rate; mono 16-bit

@@ -16,7 +16,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from qlap_cli.errors import MissingExtraError
+from qlap_cli.api import MissingExtraError
 from qlap_study.devices import KEY_DIRECTIONS
 
 SIZE = (1280, 720)

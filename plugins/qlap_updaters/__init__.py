@@ -4,8 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from qlap_cli.hookspecs import hookimpl
-from qlap_cli.updaters import ATTENTION, FULL, UpdateInputs, Updater
+from qlap_cli.api import ATTENTION, FULL, UpdateInputs, Updater, hookimpl
 from qlap_updaters import rules
 
 

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import functools
+import inspect
 import math
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Annotated, Any, TypeVar
 
 import typer
@@ -136,19 +138,6 @@ def parse_assignments(items: list[str], names: tuple[str, ...], flag: str) -> di
     return out
 
 
-BackendOpt = Annotated[
-    str | None,
-    typer.Option("--backend", "-b", help="Language backend (default: the scenario's llm.backend)."),
-]
-ModelOpt = Annotated[str | None, typer.Option("--model", help="Model name for the backend.")]
-ApiBaseOpt = Annotated[
-    str | None, typer.Option("--api-base", help="OpenAI-compatible server URL for the backend.")
-]
-CacheOpt = Annotated[
-    str | None,
-    typer.Option("--cache", help="Directory of cached model replies (default: user cache dir)."),
-]
-NoCacheOpt = Annotated[bool, typer.Option("--no-cache", help="Neither read nor write the cache.")]
 RegretOpt = Annotated[
     bool,
     typer.Option(
@@ -189,6 +178,21 @@ RetriesOpt = Annotated[
 ]
 
 
+BackendOpt = Annotated[
+    str | None,
+    typer.Option("--backend", "-b", help="Language backend (default: the scenario's llm.backend)."),
+]
+ModelOpt = Annotated[str | None, typer.Option("--model", help="Model name for the backend.")]
+ApiBaseOpt = Annotated[
+    str | None, typer.Option("--api-base", help="OpenAI-compatible server URL for the backend.")
+]
+CacheOpt = Annotated[
+    str | None,
+    typer.Option("--cache", help="Directory of cached model replies (default: user cache dir)."),
+]
+NoCacheOpt = Annotated[bool, typer.Option("--no-cache", help="Neither read nor write the cache.")]
+
+
 def backend_settings(
     model: str | None,
     api_base: str | None,
@@ -213,6 +217,86 @@ def backend_settings(
     if offline:
         settings["offline"] = True
     return settings
+
+
+@dataclass(frozen=True)
+class BackendChoice:
+    """What a command's shared backend flags chose (see :func:`backend_options`)."""
+
+    name: str | None = None
+    model: str | None = None
+    api_base: str | None = None
+    cache: str | None = None
+    no_cache: bool = False
+    offline: bool = False
+    timeout: float | None = None
+    retries: int | None = None
+
+    def settings(self) -> dict[str, Any]:
+        """The backend's settings; unset ones fall back to the scenario or the defaults."""
+        return backend_settings(
+            self.model,
+            self.api_base,
+            self.cache,
+            self.no_cache,
+            self.offline,
+            self.timeout,
+            self.retries,
+        )
+
+    def build(self, scn: Any, default: str | None = None) -> Any:
+        """The language backend chosen, else ``default`` (a session's or a plan's), else the
+        scenario's ``llm.backend``."""
+        from qlap_cli import assemble
+
+        return assemble.backend(scn, self.name or default, **self.settings())
+
+
+#: A command's ``backend`` parameter before :func:`backend_options` fills it in.
+DEFAULT_BACKEND = BackendChoice()
+
+#: The backend flags every command that asks a language model takes, in ``--help`` order.
+_BACKEND_FLAGS: tuple[tuple[str, Any, Any], ...] = (
+    ("backend", BackendOpt, None),
+    ("model", ModelOpt, None),
+    ("api_base", ApiBaseOpt, None),
+    ("cache", CacheOpt, None),
+    ("no_cache", NoCacheOpt, False),
+    ("offline", OfflineOpt, False),
+    ("timeout", TimeoutOpt, None),
+    ("retries", RetriesOpt, None),
+)
+
+
+def backend_options(func: F) -> F:
+    """Give a command the shared backend flags (``--backend``, ``--model``, ``--api-base``,
+    ``--cache``, ``--no-cache``, ``--offline``, ``--timeout``, ``--retries``) in place of its
+    ``backend`` parameter, which receives them as one :class:`BackendChoice`."""
+    signature = inspect.signature(func, eval_str=True)
+    if "backend" not in signature.parameters:
+        raise TypeError(f"{func.__name__}: backend_options needs a parameter named 'backend'")
+    flags = [
+        inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=kind)
+        for name, kind, default in _BACKEND_FLAGS
+    ]
+    params: list[inspect.Parameter] = []
+    for param in signature.parameters.values():
+        if param.name == "backend":
+            params.extend(flags)
+        elif param.name in dict.fromkeys(n for n, _, _ in _BACKEND_FLAGS):
+            raise TypeError(f"{func.__name__}: '{param.name}' is one of the backend flags")
+        else:
+            params.append(param.replace(kind=inspect.Parameter.KEYWORD_ONLY))
+
+    @functools.wraps(func)
+    def wrapper(**kwargs: Any) -> Any:
+        chosen = {name: kwargs.pop(name, default) for name, _, default in _BACKEND_FLAGS}
+        chosen["name"] = chosen.pop("backend")
+        return func(**kwargs, backend=BackendChoice(**chosen))
+
+    wrapper.__signature__ = signature.replace(parameters=params)  # type: ignore[attr-defined]
+    wrapper.__annotations__ = {p.name: p.annotation for p in params}
+    return wrapper  # type: ignore[return-value]
 
 
 def make_console(stderr: bool = False):

@@ -8,18 +8,12 @@ import typer
 
 from qlap_cli import assemble, humans
 from qlap_cli.cli.common import (
-    ApiBaseOpt,
-    BackendOpt,
-    CacheOpt,
-    ModelOpt,
-    NoCacheOpt,
-    OfflineOpt,
+    DEFAULT_BACKEND,
+    BackendChoice,
     RegretOpt,
     ReplaySeedsOpt,
-    RetriesOpt,
-    TimeoutOpt,
     TuneByOpt,
-    backend_settings,
+    backend_options,
     echo_json,
     make_console,
     print_error,
@@ -32,6 +26,7 @@ from qlap_cli.terminal import inert
 
 
 @user_errors
+@backend_options
 def compare_command(
     scenarios: Annotated[
         list[str] | None,
@@ -72,14 +67,7 @@ def compare_command(
     force: Annotated[
         bool, typer.Option("--force", help="Rerun every episode, even those already done.")
     ] = False,
-    backend: BackendOpt = None,
-    model: ModelOpt = None,
-    api_base: ApiBaseOpt = None,
-    cache: CacheOpt = None,
-    no_cache: NoCacheOpt = False,
-    offline: OfflineOpt = False,
-    timeout: TimeoutOpt = None,
-    retries: RetriesOpt = None,
+    backend: BackendChoice = DEFAULT_BACKEND,
     workers: Annotated[
         int | None,
         typer.Option(
@@ -190,18 +178,18 @@ def compare_command(
         axes.insert(0, people)  # first, so --set human.sigma=... sets the chosen model's
     _check_axes(scns, upds, axes)
     words = plan.read_utterances(utterances)
-    settings = backend_settings(model, api_base, cache, no_cache, offline, timeout, retries)
+    settings = backend.settings()
     network = False
     if any(u.uses_language for u in upds):
         # Built here, before any episode, so a bad setting or an unreachable server is one line.
-        probe = assemble.backend(scns[0], backend, **settings)
+        probe = backend.build(scns[0])
         network = bool(getattr(probe, "network", False))
         if network and max_concurrency is None:
             default = getattr(probe, "default_concurrency", None)
             max_concurrency = default() if callable(default) else 8
     out_dir = outputs.output_dir(out)
     sweep_settings = plan.SweepSettings(
-        backend=backend, backend_settings=settings, regret=regret, replay_seeds=replay_seeds
+        backend=backend.name, backend_settings=settings, regret=regret, replay_seeds=replay_seeds
     )
     jobs = plan.plan(scns, upds, words, seed_values, sweep_settings, axes=axes)
     make_executor = executors.executor_factory(

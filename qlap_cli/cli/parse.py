@@ -9,16 +9,10 @@ import typer
 
 from qlap_cli import assemble, plugins
 from qlap_cli.cli.common import (
+    DEFAULT_BACKEND,
     ERROR_CHARS,
-    ApiBaseOpt,
-    BackendOpt,
-    CacheOpt,
-    ModelOpt,
-    NoCacheOpt,
-    OfflineOpt,
-    RetriesOpt,
-    TimeoutOpt,
-    backend_settings,
+    BackendChoice,
+    backend_options,
     echo_json,
     make_console,
     parse_assignments,
@@ -30,6 +24,7 @@ from qlap_cli.terminal import inert
 
 
 @user_errors
+@backend_options
 def parse_command(
     text: Annotated[
         str | None,
@@ -73,14 +68,7 @@ def parse_command(
             "again without ΔΦ (and weights), only when named).",
         ),
     ] = None,
-    backend: BackendOpt = None,
-    model: ModelOpt = None,
-    api_base: ApiBaseOpt = None,
-    cache: CacheOpt = None,
-    no_cache: NoCacheOpt = False,
-    offline: OfflineOpt = False,
-    timeout: TimeoutOpt = None,
-    retries: RetriesOpt = None,
+    backend: BackendChoice = DEFAULT_BACKEND,
     no_context: Annotated[
         bool,
         typer.Option(
@@ -119,11 +107,7 @@ def parse_command(
     else:
         rules = assemble.method_list(methods)
     audio_path = _audio_path(text, audio)
-    lm = assemble.backend(
-        scn,
-        backend,
-        **backend_settings(model, api_base, cache, no_cache, offline, timeout, retries),
-    )
+    lm = backend.build(scn)
     if audio_path is not None:
         text = _transcribe(lm, audio_path)
         # stdout stays pure JSON with --json

@@ -8,17 +8,11 @@ import typer
 
 from qlap_cli import assemble, plugins
 from qlap_cli.cli.common import (
-    ApiBaseOpt,
-    BackendOpt,
-    CacheOpt,
-    ModelOpt,
-    NoCacheOpt,
-    OfflineOpt,
+    DEFAULT_BACKEND,
+    BackendChoice,
     RegretOpt,
     ReplaySeedsOpt,
-    RetriesOpt,
-    TimeoutOpt,
-    backend_settings,
+    backend_options,
     echo_json,
     make_console,
     text_argument,
@@ -29,6 +23,7 @@ from qlap_cli.progress import EpisodeProgress
 
 
 @user_errors
+@backend_options
 def run_command(
     scenario: Annotated[
         str | None,
@@ -41,14 +36,7 @@ def run_command(
     method: Annotated[
         str, typer.Option("--method", "-m", help="Learning rule (see `qlap plugins`).")
     ] = "quicklap",
-    backend: BackendOpt = None,
-    model: ModelOpt = None,
-    api_base: ApiBaseOpt = None,
-    cache: CacheOpt = None,
-    no_cache: NoCacheOpt = False,
-    offline: OfflineOpt = False,
-    timeout: TimeoutOpt = None,
-    retries: RetriesOpt = None,
+    backend: BackendChoice = DEFAULT_BACKEND,
     utterance: Annotated[
         str | None,
         typer.Option(
@@ -93,6 +81,7 @@ def run_command(
     --allow-fallback is given. A silent correction is no fallback (see docs/humans.md).
     """
     from qlap_cli import humans, outputs, runner
+    from qlap_cli.evaluation import episodes_evaluated, evaluate
 
     if utterance is not None:
         utterance = text_argument(utterance, "--utterance")
@@ -112,36 +101,24 @@ def run_command(
             f"--utterance: the {person.name} human chooses its own words; drop --utterance or "
             f"pick a human who says it ({speakers})"
         )
-    lm = (
-        assemble.backend(
-            scn,
-            backend,
-            **backend_settings(model, api_base, cache, no_cache, offline, timeout, retries),
-        )
-        if upd.uses_language
-        else None
-    )
+    lm = backend.build(scn) if upd.uses_language else None
     out_dir = outputs.output_dir(out) if out else None
     render_path = _render_path(render) if render else None
     dom = assemble.domain(scn)
-    # The episode, the oracle's (with --regret), and two replays per replay seed.
-    episodes = 1 + regret + 2 * (1 + replay_seeds)
+    episodes = episodes_evaluated(regret=regret, replay_seeds=replay_seeds)
     with EpisodeProgress(scn.episode.steps * episodes, f"{scn.name} {upd.name}") as advance:
-        result = runner.run(
-            scn, dom, upd, lm, utterance=utterance, seed=seed, human=person, progress=advance
+        result = evaluate(
+            scn,
+            upd,
+            lm,
+            person,
+            domain=dom,
+            utterance=utterance,
+            seed=seed,
+            regret=regret,
+            replay_seeds=replay_seeds,
+            progress=advance,
         )
-        if regret:
-            oracle = runner.run(
-                scn,
-                dom,
-                assemble.updater("oracle"),
-                None,
-                seed=result.seed,
-                human=person,
-                progress=advance,
-            )
-            runner.with_regret(result, oracle)
-        runner.with_replay(result, dom, held_out=replay_seeds, progress=advance)
     data = result.as_dict()
     if out_dir is not None:
         outputs.write_json(out_dir / "result.json", data)

@@ -78,7 +78,8 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
     """
     started = time.perf_counter()
     try:
-        from qlap_cli import assemble, runner
+        from qlap_cli import assemble
+        from qlap_cli.evaluation import evaluate
 
         setting = _encode(job.setting)
         scn, dom = _scenario_and_domain(job.scenario_path, setting)
@@ -87,13 +88,16 @@ def run_job(job: Job, settings: SweepSettings) -> list[dict[str, Any]]:
         if upd.uses_language:
             frozen = tuple(sorted(settings.backend_settings.items()))
             lm = _backend(job.scenario_path, setting, settings.backend, frozen)
-        result = runner.run(scn, dom, upd, lm, utterance=job.utterance, seed=job.seed)
-        if settings.regret:
-            runner.with_regret(result, _oracle(job.scenario_path, setting, job.seed))
-        runner.with_replay(
-            result,
-            dom,
-            held_out=settings.replay_seeds,
+        result = evaluate(
+            scn,
+            upd,
+            lm,
+            domain=dom,
+            utterance=job.utterance,
+            seed=job.seed,
+            regret=settings.regret,
+            replay_seeds=settings.replay_seeds,
+            oracle=lambda seed: _oracle(job.scenario_path, setting, seed),
             oracle_return=lambda seed: _oracle_replay(scn, dom, seed),
         )
         base = result_columns(result.as_dict(), round(time.perf_counter() - started, 4))

@@ -9,7 +9,7 @@ from __future__ import annotations
 from importlib.resources import files
 from pathlib import Path
 
-from qlap_cli import hookimpl
+from qlap_cli.api import hookimpl
 
 FEATURES = ("progress", "path", "obstacle_clearance", "zone_clearance")
 

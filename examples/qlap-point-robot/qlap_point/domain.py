@@ -13,8 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.errors import QlapError
-from qlap_cli.scenario import Scenario
+from qlap_cli.api import QlapError, Scenario
 from qlap_point import FEATURES
 from qlap_point.model import Layout, Settings, features, in_zone, move, parse_settings, select
 

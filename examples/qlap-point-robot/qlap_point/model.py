@@ -13,7 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.fields import FieldReader
+from qlap_cli.api import FieldReader
 
 #: The sub-blocks of ``simulation:`` and their keys.
 BLOCKS = {

@@ -8,18 +8,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 import qlap_point
-from qlap_cli import assemble
-from qlap_cli.cli import app
-from qlap_cli.errors import ScenarioError
-from qlap_cli.testing import registered
+from qlap_cli.api import (
+    EpisodeSpec,
+    ScenarioError,
+    build_domain,
+    evaluate,
+    invoke,
+    load_scenario,
+    registered,
+)
 from qlap_point.domain import PointState
 from qlap_point.model import features, move, parse_settings
 
 SCENARIO = Path(str(files("qlap_point.scenarios") / "slow-zone.yaml"))
-runner = CliRunner()
 
 
 @pytest.fixture(autouse=True)
@@ -30,7 +33,7 @@ def plugin():
 
 @pytest.fixture
 def domain():
-    return assemble.domain(assemble.scenario("point/slow-zone"))
+    return build_domain(load_scenario("point/slow-zone"))
 
 
 @pytest.fixture
@@ -101,9 +104,7 @@ def test_bad_settings_name_the_field():
 
 def test_one_episode_through_the_command_line(tmp_path):
     png = tmp_path / "episode.png"
-    result = runner.invoke(
-        app, ["run", "point/slow-zone", "--method", "phri", "--json", "--render", str(png)]
-    )
+    result = invoke(["run", "point/slow-zone", "--method", "phri", "--json", "--render", str(png)])
     assert result.exit_code == 0, result.output
     out = json.loads(result.stdout)
     assert out["domain"] == "point" and len(out["corrections"]) == 2
@@ -118,12 +119,9 @@ def test_one_episode_through_the_command_line(tmp_path):
 
 
 def test_an_episode_is_deterministic(domain):
-    from qlap_cli import runner as qlap_runner
-    from qlap_cli.scenario import EpisodeSpec
-
-    scn = assemble.scenario("point/slow-zone")
+    scn = load_scenario("point/slow-zone")
     short = replace(scn, episode=EpisodeSpec(steps=30, windows=((15, 27),)))
-    first = qlap_runner.run(short, domain, assemble.updater("phri"), None)
-    again = qlap_runner.run(short, domain, assemble.updater("phri"), None)
+    first = evaluate(short, "phri", domain=domain, replay=False)
+    again = evaluate(short, "phri", domain=domain, replay=False)
     np.testing.assert_array_equal(first.episode.features, again.episode.features)
     assert first.episode.features.shape == (30, 4)

@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.errors import QlapError
+from qlap_cli.api import QlapError
 
 CAMERA = "frontview"  # the robot faces the person: see qlap_study.controls.ArmControls
 FRAME = (480, 360)

@@ -7,14 +7,10 @@ from typing import Annotated
 
 import typer
 
-from qlap_cli.cli.common import (
-    ApiBaseOpt,
-    BackendOpt,
-    CacheOpt,
-    ModelOpt,
-    NoCacheOpt,
-    OfflineOpt,
-    backend_settings,
+from qlap_cli.api import (
+    DEFAULT_BACKEND,
+    BackendChoice,
+    backend_options,
     echo_json,
     make_console,
     user_errors,
@@ -23,6 +19,7 @@ from qlap_study.cli import JoystickAxesOpt
 
 
 @user_errors
+@backend_options
 def study_run_command(
     plan_file: Annotated[str, typer.Argument(metavar="PLAN.yaml", help="The study plan.")],
     participant: Annotated[
@@ -52,17 +49,12 @@ def study_run_command(
         bool | None,
         typer.Option("--speech/--no-speech", help="Override the plan's push-to-talk setting."),
     ] = None,
-    backend: BackendOpt = None,
-    model: ModelOpt = None,
-    api_base: ApiBaseOpt = None,
-    cache: CacheOpt = None,
-    no_cache: NoCacheOpt = False,
-    offline: OfflineOpt = False,
+    backend: BackendChoice = DEFAULT_BACKEND,
 ) -> None:
     """Run one participant through a study plan: familiarisation, the counterbalanced
     blocks (demonstration, corrections, learned behaviour) and the closing questionnaire.
     Method names stay hidden; a rerun resumes where the participant stopped."""
-    from qlap_cli import assemble
+    from qlap_cli.api import get_rule, load_scenario
     from qlap_study import play
     from qlap_study.study import protocol
     from qlap_study.study.plan import load_plan
@@ -79,12 +71,11 @@ def study_run_command(
         words_wait_s=plan.words_wait,
         joystick_axes=joystick_axes or plan.joystick_axes,
     )
-    rules = [assemble.updater(m) for m in plan.conditions]
+    rules = [get_rule(m) for m in plan.conditions]
     lm = None
     if options.speech or any(r.uses_language for r in rules):
-        settings = backend_settings(model, api_base, cache, no_cache, offline)
-        first = assemble.scenario(plan.scenarios[0])
-        lm = assemble.backend(first, backend or plan.backend, **settings)
+        first = load_scenario(plan.scenarios[0])
+        lm = backend.build(first, plan.backend)
     console = make_console()
     window = None
     if not headless:

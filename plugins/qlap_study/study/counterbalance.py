@@ -14,7 +14,7 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass
 
-from qlap_cli.errors import QlapError
+from qlap_cli.api import QlapError
 
 ID_PATTERN = re.compile(r"[A-Za-z0-9_-]+")
 

@@ -9,9 +9,14 @@ from typing import Any
 
 import yaml
 
-from qlap_cli import assemble, plugins
-from qlap_cli.errors import QlapError, ScenarioError
-from qlap_cli.fields import FieldReader
+from qlap_cli.api import (
+    FieldReader,
+    QlapError,
+    ScenarioError,
+    load_scenario,
+    resolve_scenario_path,
+    rule_names,
+)
 
 TOP_KEYS = (
     "schema_version",
@@ -117,7 +122,7 @@ def load_plan(spec: str | Path) -> StudyPlan:
     top = r.mapping(raw, None, TOP_KEYS)
     if top.get("schema_version", 1) != 1:
         raise error("schema_version", "this qlap reads study plans of version 1")
-    rules = plugins.updaters()
+    rules = rule_names()
     conditions = [r.string(c, f"conditions[{i}]") for i, c in enumerate(
         r.sequence(r.required(top, "conditions"), "conditions"))]  # fmt: skip
     if len(conditions) < 2 or len(set(conditions)) != len(conditions):
@@ -175,10 +180,10 @@ def load_plan(spec: str | Path) -> StudyPlan:
 def _scenario(plan: Path, spec: str, where: str, error: Any) -> Path:
     """A scenario next to the plan, or a built-in one; loaded now so mistakes show early."""
     beside = plan.parent / spec
-    path = beside if beside.is_file() else assemble.resolve_scenario_path(spec)
+    path = beside if beside.is_file() else resolve_scenario_path(spec)
     if not path.is_file():
         raise error(where, f"no scenario '{spec}' (a path beside the plan or a built-in name)")
-    assemble.scenario(path)
+    load_scenario(path)
     return path.resolve()
 
 

@@ -20,8 +20,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from qlap_cli import assemble, outputs
-from qlap_cli.errors import QlapError
+from qlap_cli.api import QlapError, build_domain, get_rule, load_scenario, output_dir, write_json
 from qlap_study import play
 from qlap_study.session import SESSION, read_session
 from qlap_study.study.counterbalance import assign, balanced_latin_square, participant_number
@@ -73,7 +72,7 @@ def run_participant(
 ) -> Path:
     """Run (or resume) ``participant``; returns their folder."""
     order = assignment(plan, participant)
-    folder = outputs.output_dir(out_root / participant)
+    folder = output_dir(out_root / participant)
     saved = folder / PARTICIPANT
     if saved.is_file():
         import json
@@ -85,7 +84,7 @@ def run_participant(
                 "use a new --out folder or another participant ID"
             )
     else:
-        outputs.write_json(saved, {**order, "plan_path": str(plan.path)})
+        write_json(saved, {**order, "plan_path": str(plan.path)})
     scripts = _scripts(options.input, plan)
     steps: list[tuple[str, Any, Any, str, dict[str, Any]]] = []
     if plan.familiarisation is not None:
@@ -101,9 +100,9 @@ def run_participant(
             read_session(target)
             say(f"{name}: already done, skipped")
             continue
-        scn = assemble.scenario(scenario)
-        upd = assemble.updater(method)
-        dom = assemble.domain(scn)
+        scn = load_scenario(scenario)
+        upd = get_rule(method)
+        dom = build_domain(scn)
         heading = "Familiarisation" if not block else f"Block {block['block']} of {total}"
         say(f"{heading} · {label} · {scn.title or scn.name}")
 
@@ -119,7 +118,7 @@ def run_participant(
         block_options = dataclasses.replace(options, input=scripts.get(name, options.input))
         extra = {"study": {"plan": plan.name, "participant": participant, "stage": name, **block}}
         data = play.run_block(
-            scn, upd, backend, block_options, outputs.output_dir(target),
+            scn, upd, backend, block_options, output_dir(target),
             label=label, window=window, domain=dom, extra=extra,
         )  # fmt: skip
         if block and window is not None and "observation" in plan.stages:
@@ -131,7 +130,7 @@ def run_participant(
         say("questionnaire: already answered, skipped")
     else:
         codes = [b["code"] for b in order["blocks"]]
-        outputs.write_json(answers_path, ask_all(plan.questionnaire, codes, ask, say))
+        write_json(answers_path, ask_all(plan.questionnaire, codes, ask, say))
     return folder
 
 

@@ -19,7 +19,7 @@ def terminal_ask(prompt: str, choices: Sequence[str] | None) -> str:
     """Ask on the terminal, asking again until the answer is one of ``choices``."""
     import click
 
-    from qlap_cli.errors import QlapError
+    from qlap_cli.api import QlapError
 
     try:
         if choices is None:

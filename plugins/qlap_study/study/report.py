@@ -16,9 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli import outputs
-from qlap_cli.errors import QlapError
-from qlap_cli.sweep.summary import mean_sem
+from qlap_cli.api import QlapError, mean_sem, write_json
 from qlap_study.session import SESSION, read_session
 from qlap_study.study.protocol import PARTICIPANT, QUESTIONNAIRE, block_name
 from qlap_study.study.questionnaire import construct_scores, rank_score
@@ -173,7 +171,7 @@ def print_summary(summary: Mapping[str, Any], console: Any) -> None:
 
 
 def write(summary: Mapping[str, Any], folder: Path) -> None:
-    outputs.write_json(folder / SUMMARY, summary)
+    write_json(folder / SUMMARY, summary)
     _figure(summary, folder / FIGURE)
 
 

@@ -52,8 +52,8 @@ EXPORTS: dict[str, str] = {
     "get_rule": "qlap_cli.rules:get",
     "rule_names": "qlap_cli.rules:names",
     # Simulated people (docs/humans.md) and the episode they take part in.
-    "HumanModel": "qlap_cli.humans:HumanModel",
-    "HumanContext": "qlap_cli.humans:HumanContext",
+    "HumanModel": "qlap_cli.human_model:HumanModel",
+    "HumanContext": "qlap_cli.human_model:HumanContext",
     "Person": "qlap_cli.episode:Person",
     "SimulatedExpert": "qlap_cli.episode:SimulatedExpert",
     "Moment": "qlap_cli.episode:Moment",

@@ -72,11 +72,9 @@ def scenario(spec: str | Path, overrides: Overrides = ()) -> Scenario:
 
 
 def rule_catalog() -> RuleCatalog:
-    """The installed rules' names and declared parameters; two rules declaring one parameter
-    differently is an error naming both."""
-    from qlap_cli.scenario import CONTAINERS, LearningParams
-
-    shared = {f for f in LearningParams.__dataclass_fields__ if f not in CONTAINERS}
+    """The installed rules' names and declared parameters. A rule registered lazily (by a
+    ``"module:attr"`` string) whose parameters clash with those before it is left out of the
+    scenario's ``learning:`` block with one warning, like a clash found at registration."""
     params: dict[str, Any] = {}
     owners: dict[str, str] = {}
     registry = plugins.updaters()
@@ -85,20 +83,34 @@ def rule_catalog() -> RuleCatalog:
             rule = registry.load(name)
         except QlapError:
             continue  # a rule that does not load says so when it is used
+        clash = next(
+            (
+                p
+                for p in rule.params
+                if p.name in plugins.RESERVED_PARAMS or params.get(p.name, p) != p
+            ),
+            None,
+        )
+        if clash is not None:
+            _warn_once(
+                f"{plugins.label('register_updaters', name, fallback=name)}: its parameter "
+                f"'{clash.name}' clashes with rule '{owners.get(clash.name, 'qlap')}'s; "
+                "the scenario's learning: block leaves the rule's parameters out"
+            )
+            continue
         for param in rule.params:
-            if param.name in shared or param.name in CONTAINERS:
-                raise PluginError(
-                    f"{plugins.label('register_updaters', name, fallback=name)} declares "
-                    f"parameter '{param.name}', which is a shared learning parameter; rename it"
-                )
-            if param.name in params and params[param.name] != param:
-                raise PluginError(
-                    f"rules '{owners[param.name]}' and '{name}' declare parameter "
-                    f"'{param.name}' differently; declare it the same way or rename one"
-                )
             params.setdefault(param.name, param)
             owners.setdefault(param.name, name)
     return RuleCatalog(names=tuple(registry.names()), params=params, owners=owners)
+
+
+_WARNED: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    if message not in _WARNED:
+        _WARNED.add(message)
+        plugins.warn(message)
 
 
 def domain(scn: Scenario) -> CheckedDomain:

@@ -161,6 +161,33 @@ def rule_delta(
     )
 
 
+def rule_terms(
+    updater: Updater, inputs: UpdateInputs, names: Sequence[str]
+) -> dict[str, np.ndarray]:
+    """What ``updater.explain`` says about its Δθ (empty for a rule without one), checked: a
+    mapping of names to one finite number per feature."""
+    if updater.explain is None:
+        return {}
+    label = rule_label(updater)
+    with plugin_crash(lambda c: f"{label}: explain() raised {c}; fix the rule"):
+        terms = updater.explain(inputs)
+    if not isinstance(terms, Mapping) or not all(isinstance(k, str) for k in terms):
+        raise ContractError(
+            f"{label}: explain() returned {type(terms).__name__}; return a mapping of term "
+            "names to one number per feature"
+        )
+    return {
+        key: check_vector(
+            value,
+            names,
+            who=label,
+            what=f"explain()[{key!r}]",
+            fix="return one finite number per feature for each term",
+        )
+        for key, value in terms.items()
+    }
+
+
 def check_dphi(domain: Any, dphi: np.ndarray, names: Sequence[str], index: int) -> None:
     """ΔΦ of correction ``index`` is finite (finite features can still overflow their sum)."""
     check_vector(

@@ -6,7 +6,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.boundary import rule_delta
+from qlap_cli.boundary import rule_delta, rule_terms
 from qlap_cli.errors import BackendError, InterpretationError
 from qlap_cli.interpretation import Interpretation
 from qlap_cli.interpreter import Interpreter
@@ -38,10 +38,9 @@ def explain(
     μ 0 (:func:`~qlap_cli.interpretation.silence`), and every rule handles it.
     A failure of the main reading (ΔΦ and weights shown) raises; a failure of a withheld
     reading is reported in its ``withheld`` entry (``error``, ``trace``), and only the rules
-    that need it go without Δθ.
+    that need it go without Δθ. ``terms`` holds, for each rule with an ``explain()``, the
+    named terms it reports of its Δθ (QuickLAP: μ capped, w_φ, w_μ).
     """
-    from qlap_updaters import rules
-
     readings: dict[tuple[bool, bool], Interpretation] = {}
     failures: dict[tuple[bool, bool], dict[str, Any]] = {}
 
@@ -68,6 +67,7 @@ def explain(
     with_context = reading(True, True)
     names = scn.feature_names
     delta: dict[str, dict[str, float]] = {}
+    terms: dict[str, dict[str, dict[str, float]]] = {}
     shown_to: dict[tuple[bool, bool], list[str]] = {}
     for name, upd in updaters.items():
         interp = None
@@ -85,17 +85,13 @@ def explain(
         )
         step = rule_delta(upd, inputs, names, 0)
         delta[name] = dict(zip(names, map(float, step), strict=True))
+        explained = rule_terms(upd, inputs, names)
+        if explained:
+            terms[name] = {
+                key: dict(zip(names, map(float, values), strict=True))
+                for key, values in explained.items()
+            }
     p = scn.learning
-    w_phi, w_mu = rules.fusion_weights(
-        with_context.gate,
-        with_context.confidence,
-        alpha=p.alpha,
-        k=p.k,
-        eps_prior=p.eps_prior,
-        eps_var=p.eps_var,
-        p=p.p,
-    )
-    capped = rules.cap_mu(with_context.mu, dphi, p.cap)
     out: dict[str, Any] = {
         "scenario": scn.name,
         "utterance": utterance,
@@ -103,10 +99,8 @@ def explain(
         "dphi": dict(zip(names, map(float, dphi), strict=True)),
         "weights": dict(zip(names, map(float, weights), strict=True)),
         **with_context.as_dict(names),
-        "mu_capped": dict(zip(names, map(float, capped), strict=True)),
-        "w_phi": dict(zip(names, map(float, w_phi), strict=True)),
-        "w_mu": dict(zip(names, map(float, w_mu), strict=True)),
         "delta": delta,
+        "terms": terms,
         "params": p.as_dict(),
         "backend": dict(interpreter.backend.describe()),
         "trace": jsonable(with_context.trace),

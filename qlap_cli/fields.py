@@ -175,7 +175,13 @@ class FieldReader:
             return self.boolean(value, where)
         if param.type is int:
             return self.integer(value, where, minimum=param.low, maximum=param.high)
-        return self.number(value, where, minimum=param.low, maximum=param.high)
+        return self.number(
+            value,
+            where,
+            minimum=param.low,
+            maximum=param.high,
+            positive=getattr(param, "positive", False),
+        )
 
     def boolean(self, value: Any, where: str) -> bool:
         if not isinstance(value, bool):

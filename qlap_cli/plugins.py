@@ -19,8 +19,8 @@ from typing import Any
 import pluggy
 
 from qlap_cli import __version__, hookspecs
-from qlap_cli.errors import QlapError
-from qlap_cli.humans import HumanModel
+from qlap_cli.errors import PluginError, QlapError
+from qlap_cli.human_model import HumanModel
 from qlap_cli.registry import Check, Entry, Registry
 from qlap_cli.updaters import Updater
 
@@ -45,7 +45,7 @@ pm.add_hookspecs(hookspecs)
 def _instance_of(cls: type) -> Check:
     """A registration check: the object is a ``cls`` named as it was registered."""
     kind = cls.__name__
-    where = f"{cls.__module__}.{kind}"
+    where = f"qlap_cli.api.{kind}"  # where a plugin imports it from
 
     def check(entry: Entry, obj: Any) -> str | None:
         if not isinstance(obj, cls):
@@ -122,6 +122,9 @@ _infos: dict[str, PluginInfo] = {}
 #: Plugins that could not even be registered (import failure, bad hook signature), with why.
 _not_loaded: dict[str, tuple[PluginInfo, str]] = {}
 _state = _State()
+#: While the registries are built: every rule registered so far (built-ins first), the rules a
+#: ``register_updaters`` hook may compose from; ``None`` the rest of the time.
+_rules_so_far: dict[str, Entry] | None = None
 
 
 def load_plugins() -> pluggy.PluginManager:
@@ -251,6 +254,12 @@ def plugin_label(name: str, about: PluginInfo | None = None) -> str:
 def _registries() -> _State:
     """The registries of every plugin that registered cleanly, rebuilt when the set of
     plugins changes (tests add and remove plugins)."""
+    if _rules_so_far is not None:
+        raise PluginError(
+            "a register_* hook looked up qlap's registries, which are being built from those "
+            "hooks; inside a hook, compose only rules registered before it (rules.get), and "
+            "look anything else up when a command runs"
+        )
     load_plugins()
     key = tuple((n, p) for n, p in pm.list_name_plugin() if p is not None)
     if key != _state.key:
@@ -260,6 +269,17 @@ def _registries() -> _State:
 
 
 def _build(plugins: tuple[tuple[str, Any], ...]) -> tuple[dict[str, Registry], dict[str, str]]:
+    global _rules_so_far
+    _rules_so_far = {}
+    try:
+        return _build_registries(plugins)
+    finally:
+        _rules_so_far = None
+
+
+def _build_registries(
+    plugins: tuple[tuple[str, Any], ...],
+) -> tuple[dict[str, Registry], dict[str, str]]:
     problems: dict[str, str] = {}
     registries = {k.hook: Registry(k.kind, k.check) for k in KINDS}
     for name, plugin in plugins:
@@ -278,6 +298,7 @@ def _build(plugins: tuple[tuple[str, Any], ...]) -> tuple[dict[str, Registry], d
                         f"{plugin_label(other)}; rename it"
                     )
         except _Rejected as err:
+            _forget_rules_of(name)
             problems[name] = str(err)
             warn(f"{plugin_label(name)} skipped: {err}")
             continue
@@ -333,6 +354,11 @@ def _register_into(out: list[tuple[Kind, Entry]], kind: Kind, plugin: str) -> Ca
             )
         if not isinstance(name, str) or not name.strip():
             raise _Rejected(f"register() needs a name as text, not {name!r}")
+        if kind.lazy and re.fullmatch(r"[^\s,]+", name) is None:
+            raise _Rejected(
+                f"register() got the {kind.kind} name {name!r}; a name has no spaces or commas "
+                "(commas separate names in --methods and --human)"
+            )
         if not kind.lazy:
             target = Path(str(target))
         extra = kwargs.pop("extra", None)
@@ -349,9 +375,83 @@ def _register_into(out: list[tuple[Kind, Entry]], kind: Kind, plugin: str) -> Ca
         problem = kind.check(entry, target) if kind.check and eager else None
         if problem:
             raise _Rejected(f"registered {kind.kind} {problem}")
+        if kind.hook == "register_updaters" and eager:
+            problem = _param_clash(target)
+            if problem:
+                raise _Rejected(problem)
         out.append((kind, entry))
+        if kind.hook == "register_updaters" and _rules_so_far is not None:
+            _rules_so_far.setdefault(name, entry)
 
     return register
+
+
+#: ``learning:`` keys the core reads itself, which no rule may declare as a parameter.
+RESERVED_PARAMS = ("lr", "extra")
+
+
+def _param_clash(rule: Updater) -> str | None:
+    """Why ``rule``'s declared parameters cannot join those registered before it, or None:
+    a reserved name, or a name another rule declares differently (declaring it the same way
+    shares it, as QuickLAP's rules share ``alpha``)."""
+    for param in rule.params:
+        if param.name in RESERVED_PARAMS:
+            return (
+                f"rule '{rule.name}' declares parameter '{param.name}', which the scenario's "
+                f"learning: block reserves ({', '.join(RESERVED_PARAMS)}); rename it"
+            )
+        for entry in (_rules_so_far or {}).values():
+            other = entry.target
+            if not isinstance(other, Updater) or other.name == rule.name:
+                continue
+            theirs = next((q for q in other.params if q.name == param.name), None)
+            if theirs is not None and theirs != param:
+                return (
+                    f"rule '{rule.name}' declares parameter '{param.name}' unlike rule "
+                    f"'{other.name}' of {plugin_label(entry.plugin)} ({_param_text(param)} "
+                    f"vs {_param_text(theirs)}); declare it the same way or rename it"
+                )
+    return None
+
+
+def _param_text(param: Any) -> str:
+    bounds = f", [{param.low}, {param.high}]" if (param.low, param.high) != (None, None) else ""
+    return f"{param.type.__name__} {param.default}{bounds}"
+
+
+def _forget_rules_of(plugin: str) -> None:
+    """A skipped plugin's rules are no longer there for later hooks to compose from."""
+    if _rules_so_far is not None:
+        for name in [n for n, e in _rules_so_far.items() if e.plugin == plugin]:
+            del _rules_so_far[name]
+
+
+def rule(name: str, *, builtin_only: bool = False) -> Updater:
+    """The rule registered as ``name`` (a :class:`PluginError` listing the choices if none is).
+
+    Inside a ``register_updaters`` hook the registries are being built, so the rule is looked
+    up among those registered so far (qlap's own register first); ``builtin_only`` looks only
+    at qlap's own rules.
+    """
+    entries = rule_entries()
+    entry = entries.get(name)
+    if entry is not None and builtin_only and not info(entry.plugin).builtin:
+        entry = None
+    if entry is None:
+        choices = [n for n, e in entries.items() if not builtin_only or info(e.plugin).builtin]
+        kind = "built-in rule" if builtin_only else "rule"
+        so_far = " registered so far" if _rules_so_far is not None else ""
+        raise PluginError(f"no {kind} '{name}'{so_far}; choose from {', '.join(choices) or 'none'}")
+    checked = Registry("updater", _instance_of(Updater))
+    checked.add(entry)
+    return checked.load(name)
+
+
+def rule_entries() -> dict[str, Entry]:
+    """Every registered rule by name; inside a hook, those registered so far."""
+    if _rules_so_far is not None:
+        return dict(_rules_so_far)
+    return {e.name: e for e in updaters()}
 
 
 def _undecorated_hooks(plugin: Any) -> list[str]:

@@ -7,10 +7,11 @@
         "quicklap", Param("damping", 0.5, low=0.0, high=1.0), name="damped-quicklap"
     )
 
-:func:`builtin` reads qlap's own rules directly, so it is safe inside a ``register_updaters``
-hook; :func:`get` looks a name up among every installed plugin's rules (call it from commands
-and tests, not from a hook: it runs the hooks). Composed rules are ordinary
-:class:`~qlap_cli.updaters.Updater` values: register them like any other.
+:func:`get` looks a name up among every installed plugin's rules; inside a
+``register_updaters`` hook (or at a plugin's import) it sees the rules registered so far, and
+qlap's own rules always register first. :func:`builtin` looks only at qlap's own rules.
+Composed rules are ordinary :class:`~qlap_cli.updaters.Updater` values: register them like
+any other.
 """
 
 from __future__ import annotations
@@ -20,34 +21,30 @@ from functools import partial
 
 import numpy as np
 
+from qlap_cli import plugins
+from qlap_cli.errors import PluginError
 from qlap_cli.updaters import LANGUAGE_NEEDS, Param, UpdateInputs, Updater
 
 __all__ = ["Param", "UpdateInputs", "Updater", "blend", "builtin", "get", "names", "scaled"]
 
 
 def builtin(name: str) -> Updater:
-    """One of qlap's own rules (``phri``, ``masked``, ``quicklap``, ...)."""
-    from qlap_updaters import UPDATERS
-
-    for rule in UPDATERS:
-        if rule.name == name:
-            return rule
-    choices = ", ".join(r.name for r in UPDATERS)
-    raise KeyError(f"no built-in rule '{name}'; choose from {choices}")
+    """One of qlap's own rules (``phri``, ``masked``, ``quicklap``, ...); a ``KeyError``
+    listing them if ``name`` is none of them."""
+    try:
+        return plugins.rule(name, builtin_only=True)
+    except PluginError as err:
+        raise KeyError(str(err)) from None
 
 
 def get(name: str) -> Updater:
     """Any installed rule, built-in or a plugin's (a :class:`PluginError` if unknown)."""
-    from qlap_cli import plugins
-
-    return plugins.updaters().load(name)
+    return plugins.rule(name)
 
 
 def names() -> list[str]:
     """The names of every installed rule, built-ins first."""
-    from qlap_cli import plugins
-
-    return plugins.updaters().names()
+    return list(plugins.rule_entries())
 
 
 def scaled(
@@ -104,7 +101,7 @@ def blend(
 
 
 def _rule(rule: Updater | str) -> Updater:
-    return builtin(rule) if isinstance(rule, str) else rule
+    return get(rule) if isinstance(rule, str) else rule
 
 
 def _value(factor: float | Param, inputs: UpdateInputs) -> float:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -42,8 +42,11 @@ TOP_LEVEL_KEYS = {
     "notes": "free text",
 }
 FEATURE_KEYS = ("name", "description", "words", "hazard")
-# Learning parameters that divide or scale a variance: 0 makes the update undefined or inert.
-_POSITIVE_LEARNING = ("alpha", "k", "eps_prior", "eps_var", "reference_eps")
+#: The one ``learning:`` key the core reads itself: per-rule learning rates.
+RATES = "lr"
+#: What a learning rule's ``lr`` falls back to when the scenario gives it none: the parameter
+#: of this name if a rule declares it (QuickLAP's α), else 1.
+FALLBACK_RATE = ("alpha", 1.0)
 WEIGHT_KEYS = ("initial", "ground_truth", "demonstrator")
 LLM_KEYS = ("backend", "model", "api_base")
 
@@ -64,27 +67,23 @@ class FeatureSpec:
 
 @dataclass(frozen=True)
 class LearningParams:
-    """Parameters of the update rules (paper Appendix A defaults).
+    """The scenario's ``learning:`` block.
 
-    ``lr`` holds per-method learning rates (``phri``, ``masked``) that replace α for that rule
-    only; a rule without one uses α, as the paper's equations do. ``reference_eps`` is the
-    single epsilon the authors' code uses inside its confidence term. ``extra`` holds the
-    parameters rules declare (:class:`qlap_cli.updaters.Param`), read as ``params[name]``.
+    ``lr`` holds per-rule learning rates (``learning.lr.phri``); a rule without one uses α
+    (``alpha``, as the paper's equations do), or 1 when no rule declares α. ``extra`` holds
+    the parameters the installed rules declare (:class:`qlap_cli.updaters.Param`; QuickLAP's
+    ``alpha``, ``k``, ``eps_prior``, ``eps_var``, ``p``, ``cap``, ``reference_eps`` among
+    them), each the scenario's value or the declared default, read as ``params["alpha"]`` or
+    ``params.alpha``.
     """
 
-    alpha: float = 1.0
-    k: float = 1.2
-    eps_prior: float = 1e-6
-    eps_var: float = 1e-3
-    p: float = 2.0
-    cap: float = 5.0
-    reference_eps: float = 1e-4
     lr: Mapping[str, float] = field(default_factory=dict)
     extra: Mapping[str, Any] = field(default_factory=dict)
 
     def rate(self, method: str) -> float:
-        """The learning rate of ``method``, falling back to ``alpha``."""
-        return float(self.lr.get(method, self.alpha))
+        """The learning rate of ``method``, falling back to ``alpha`` (else 1)."""
+        name, default = FALLBACK_RATE
+        return float(self.lr.get(method, self.extra.get(name, default)))
 
     def __getitem__(self, name: str) -> Any:
         """A rule's declared parameter (its default when the scenario does not set it)."""
@@ -94,18 +93,24 @@ class LearningParams:
             raise KeyError(
                 f"learning parameter '{name}' is not declared by any installed rule; declare it "
                 "with Updater(params=(Param(...),)) and load the scenario with "
-                "qlap_cli.assemble.scenario"
+                "qlap_cli.api.load_scenario"
             ) from None
 
+    def __getattr__(self, name: str) -> Any:
+        # Only reached for names that are not fields: a declared parameter, as an attribute.
+        if name.startswith("_") or name in CONTAINERS:
+            raise AttributeError(name)
+        try:
+            return self[name]
+        except KeyError as err:
+            raise AttributeError(err.args[0]) from None
+
     def as_dict(self) -> dict[str, Any]:
-        out = {f.name: getattr(self, f.name) for f in fields(self) if f.name not in CONTAINERS}
-        out["lr"] = dict(self.lr)
-        out.update(self.extra)
-        return out
+        return {**self.extra, RATES: dict(self.lr)}
 
 
 #: LearningParams fields that are not parameters themselves.
-CONTAINERS = ("lr", "extra")
+CONTAINERS = (RATES, "extra")
 
 
 @dataclass(frozen=True)
@@ -391,21 +396,25 @@ class _Validator(FieldReader):
         return np.array(items, dtype=float)
 
     def learning(self, value: Any, rules: RuleCatalog | None) -> LearningParams:
-        shared = [f.name for f in fields(LearningParams) if f.name != "extra"]
+        """``lr`` and the installed rules' declared parameters, each checked against its
+        declaration; without ``rules`` (a scenario read apart from the plugins), any number."""
+        if rules is None:
+            value = self.mapping(value, "learning")
+        else:
+            value = self.mapping(value, "learning", [RATES, *rules.params])
+        lr: dict[str, float] = {}
         declared = dict(rules.params) if rules is not None else {}
-        value = self.mapping(value, "learning", [*shared, *declared])
-        kwargs: dict[str, Any] = {}
         extra = {name: param.default for name, param in declared.items()}
         for key, item in value.items():
-            if key == "lr":
-                kwargs["lr"] = self.rates(item, rules)
+            if key == RATES:
+                lr = self.rates(item, rules)
             elif key in declared:
-                owner = rules.owners.get(key, "?") if rules is not None else "?"
-                extra[key] = self.rule_param(item, declared[key], owner)
+                extra[key] = self.rule_param(item, declared[key], rules.owners.get(key, "?"))
+            elif isinstance(item, bool):
+                extra[key] = item
             else:
-                positive = key in _POSITIVE_LEARNING
-                kwargs[key] = self.number(item, f"learning.{key}", minimum=0.0, positive=positive)
-        return LearningParams(**kwargs, extra=extra)
+                extra[key] = self.number(item, f"learning.{key}")
+        return LearningParams(lr=lr, extra=extra)
 
     def rates(self, value: Any, rules: RuleCatalog | None) -> dict[str, float]:
         lr = self.mapping(value, "learning.lr")

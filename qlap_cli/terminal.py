@@ -16,6 +16,8 @@ from typing import Any
 from rich.console import Console
 from rich.text import Text
 
+from qlap_cli import keys
+
 # C0 and C1 controls, DEL, zero-width and bidirectional format characters, line and paragraph
 # separators, and lone surrogates (bytes that were not UTF-8).
 _UNSAFE = re.compile(
@@ -42,14 +44,10 @@ class SafeConsole(Console):
     ``style=`` arguments."""
 
     def __init__(self, **kwargs: Any) -> None:
-        from qlap_cli import keys
-
         super().__init__(markup=False, emoji=False, highlight=False, **kwargs)
         self._secrets = keys.known_secrets()
 
     def render_str(self, text: str, **kwargs: Any) -> Text:
-        from qlap_cli import keys
-
         kwargs.update(markup=False, emoji=False, highlight=False)
         return super().render_str(inert(keys.scrub(text, self._secrets)), **kwargs)
 

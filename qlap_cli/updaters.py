@@ -4,7 +4,7 @@ update function."""
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 
 import numpy as np
@@ -23,9 +23,9 @@ LANGUAGE_NEEDS = (NO_LANGUAGE, ATTENTION, FULL)
 class UpdateInputs:
     """Everything a rule may use at one correction; rules must not mutate the arrays.
 
-    ``params`` is the scenario's ``learning:`` block: the shared parameters as attributes
-    (``params.alpha``, ``params.rate("phri")``) and every declared rule parameter by name
-    (``params["damping"]``).
+    ``params`` is the scenario's ``learning:`` block: every parameter the installed rules
+    declare, by name (``params["damping"]``, or ``params.alpha``), and each rule's learning
+    rate (``params.rate("phri")``).
     """
 
     theta: np.ndarray
@@ -40,7 +40,8 @@ class Param:
     """A parameter a rule reads from the scenario's ``learning:`` block.
 
     ``learning: {name: value}`` is checked against ``type`` and the range [``low``, ``high``]
-    when the scenario loads; a scenario that leaves it out gets ``default``.
+    (and, with ``positive``, must be above 0) when the scenario loads; a scenario that leaves
+    it out gets ``default``.
     """
 
     name: str
@@ -49,6 +50,7 @@ class Param:
     low: float | None = None
     high: float | None = None
     description: str = ""
+    positive: bool = False
 
     def __post_init__(self) -> None:
         if self.type not in (float, int, bool):
@@ -61,6 +63,8 @@ class Param:
             raise ValueError(f"Param {self.name!r}: the default must be a number")
         if self.type is int and not isinstance(self.default, int):
             raise ValueError(f"Param {self.name!r}: the default must be a whole number")
+        if self.positive and self.default <= 0:
+            raise ValueError(f"Param {self.name!r}: the default must be above 0")
         if not math.isfinite(self.default) or not self.in_range(self.default):
             raise ValueError(
                 f"Param {self.name!r}: the default {self.default} is outside "
@@ -81,6 +85,10 @@ class Updater:
     paper's No-Context baseline withholds both); ``uses_dphi`` is False for rules whose
     ``delta`` never reads ΔΦ (``qlap parse`` leaves out rules that use neither ΔΦ nor words);
     ``params`` declares the rule's own ``learning:`` parameters. ``delta`` returns Δθ.
+
+    ``explain``, if given, shows how the rule arrives at its Δθ in ``qlap parse``: called with
+    the same inputs as ``delta``, it returns named per-feature terms (``{"w_phi": array}``),
+    one number per feature each.
     """
 
     name: str
@@ -91,6 +99,7 @@ class Updater:
     uses_dphi: bool = True
     params: tuple[Param, ...] = ()
     show_weights: bool = True
+    explain: Callable[[UpdateInputs], Mapping[str, np.ndarray]] | None = None
 
     def __post_init__(self) -> None:
         if self.language not in LANGUAGE_NEEDS:
@@ -99,6 +108,8 @@ class Updater:
             )
         if not callable(self.delta):
             raise ValueError(f"Updater {self.name!r}: delta must be a function of UpdateInputs")
+        if self.explain is not None and not callable(self.explain):
+            raise ValueError(f"Updater {self.name!r}: explain must be a function of UpdateInputs")
         object.__setattr__(self, "params", tuple(self.params))
 
     @property

@@ -185,7 +185,10 @@ def test_language_only_stays_within_the_cap_and_the_reference_rules_do_not():
     every = "language-only,quicklap,no-context,language-only-reference,quicklap-reference,"
     every += "no-context-reference"
     out = parse_json("Steer clear of the cone.", "--dphi", "cone_distance=0", "--methods", every)
-    assert out["mu"]["cone_distance"] == 6.0 and out["mu_capped"]["cone_distance"] == 0.0
+    assert (
+        out["mu"]["cone_distance"] == 6.0
+        and out["terms"]["quicklap"]["mu_capped"]["cone_distance"] == 0.0
+    )
     for rule in ("language-only", "quicklap", "no-context"):
         assert out["delta"][rule]["cone_distance"] == 0.0
     # The authors' code applies the raw μ through its 0/1 gate: 0.9826 · 6 = 5.895.
@@ -193,7 +196,7 @@ def test_language_only_stays_within_the_cap_and_the_reference_rules_do_not():
         assert out["delta"][rule]["cone_distance"] == pytest.approx(5.895, abs=1e-3)
     # With ΔΦ_cone = 2.1 the cap is 10.5 > 6, so language-only is w_μ·μ.
     out = parse_json("Steer clear of the cone.")
-    expected = out["w_mu"]["cone_distance"] * out["mu"]["cone_distance"]
+    expected = out["terms"]["quicklap"]["w_mu"]["cone_distance"] * out["mu"]["cone_distance"]
     assert out["delta"]["language-only"]["cone_distance"] == pytest.approx(expected, rel=1e-12)
 
 

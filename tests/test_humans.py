@@ -422,7 +422,7 @@ def test_a_malformed_human_registration_skips_its_plugin(capsys):
         plugins.pm.unregister(name="broken-humans")
     assert (
         "plugin 'broken-humans' skipped: register_humans: registered human model 'ghost' as "
-        "object, not a qlap_cli.humans.HumanModel" in capsys.readouterr().err
+        "object, not a qlap_cli.api.HumanModel" in capsys.readouterr().err
     )
 
 

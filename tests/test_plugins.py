@@ -123,7 +123,7 @@ def test_third_party_plugin_is_listed_and_used(example_plugin):
     assert out["gate"] == dict.fromkeys(out["features"], 1.0)
     # m = 0.5, r = 1, μ = 0: quicklap moves the cone weight by w_φ·ΔΦ.
     assert out["delta"]["quicklap"]["cone_distance"] == pytest.approx(
-        out["w_phi"]["cone_distance"] * 2
+        out["terms"]["quicklap"]["w_phi"]["cone_distance"] * 2
     )
     # Plugin rules are shown by default; damped-quicklap is quicklap times learning.damping 0.5.
     assert out["delta"]["signed-step"]["cone_distance"] == 1.0

@@ -11,9 +11,8 @@ import pytest
 import yaml
 from typer.testing import CliRunner
 
-from qlap_cli import assemble, hookimpl, rules
+from qlap_cli import assemble, rules
 from qlap_cli.cli import app
-from qlap_cli.errors import PluginError
 from qlap_cli.interpretation import Interpretation
 from qlap_cli.scenario import LearningParams
 from qlap_cli.testing import registered
@@ -66,7 +65,7 @@ def test_a_declared_parameter_gets_its_default_and_can_be_set(example, tmp_path)
             "learning.damping: must be at most 1.0, not 2 (a parameter of rule 'damped-quicklap')",
         ),
         ({"damping": "lots"}, "learning.damping: must be a number, not the text 'lots'"),
-        ({"dampng": 0.5}, "learning.dampng: unknown key; expected one of alpha, k,"),
+        ({"dampng": 0.5}, "learning.dampng: unknown key; expected one of lr, alpha,"),
         ({"lr": {"maskd": 1.0}}, "learning.lr.maskd: no installed rule is called 'maskd';"),
     ],
 )
@@ -79,27 +78,12 @@ def test_bad_learning_values_are_one_line(example, tmp_path, learning, message):
 
 def test_unknown_keys_list_the_declared_parameters(example, tmp_path):
     result = parse(scenario_with(tmp_path, dampng=0.5))
-    assert result.stderr.rstrip().endswith("reference_eps, lr, damping")
+    assert result.stderr.rstrip().endswith("reference_eps, damping")
 
 
 def test_lr_keys_may_name_any_installed_rule(example, tmp_path):
     out = json.loads(parse(scenario_with(tmp_path, lr={"phri": 0.5, "signed-step": 2})).stdout)
     assert out["params"]["lr"] == {"phri": 0.5, "signed-step": 2.0}
-
-
-def test_a_parameter_declared_twice_differently_names_both_rules():
-    class Twice:
-        @hookimpl
-        def register_updaters(self, register):
-            for name, default in (("one", 0.1), ("two", 0.2)):
-                register(name, Updater(name, lambda x: x.dphi, params=(Param("gain", default),)))
-
-    with registered(Twice(), "twice"), pytest.raises(PluginError) as err:
-        assemble.scenario("driving/c")
-    assert str(err.value) == (
-        "rules 'one' and 'two' declare parameter 'gain' differently; declare it the same way "
-        "or rename one"
-    )
 
 
 def test_params_check_their_own_defaults():
@@ -133,12 +117,13 @@ def test_builtin_rules_are_looked_up_without_running_hooks():
 
 
 def test_scaled_and_blended_rules_apply_their_parts_exactly():
-    x = inputs(gain=0.25)
+    x = inputs(gain=0.25, eps_prior=1e-6)  # masked reads ε_prior; no scenario gives it here
     phri, masked = rules.builtin("phri"), rules.builtin("masked")
     half = rules.scaled(phri, 0.5, name="half-phri")
     np.testing.assert_array_equal(half.delta(x), [1.0, -0.5])  # 0.5 · lr 1 · ΔΦ
     tuned = rules.scaled("phri", Param("gain", 1.0), name="tuned")
-    assert tuned.params == (Param("gain", 1.0),)
+    # The composed rule declares its parts' parameters (pHRI's α, its lr fallback) and its own.
+    assert [p.name for p in tuned.params] == ["alpha", "gain"]
     np.testing.assert_array_equal(tuned.delta(x), [0.5, -0.25])  # learning.gain 0.25
     mix = rules.blend([(phri, 1.0), (masked, 2.0)], name="mix")
     assert (mix.language, mix.context, mix.uses_dphi) == (ATTENTION, True, True)

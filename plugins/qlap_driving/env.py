@@ -57,8 +57,7 @@ from highway_env.road.road import Road, RoadNetwork
 from highway_env.vehicle.kinematics import Vehicle
 from highway_env.vehicle.objects import Landmark, Obstacle, RoadObject
 
-from qlap_cli.api import QlapError, Scenario, load_scenario
-from qlap_driving.domain import DrivingDomain
+from qlap_cli.api import QlapError, Scenario, build_domain, load_scenario
 from qlap_driving.dynamics import CarState
 from qlap_driving.world import Obstacle as SceneObstacle
 
@@ -239,7 +238,8 @@ class DrivingEnv(AbstractEnv):
                 f"{ENV_ID}: scenario {scn.name} is a '{scn.domain}' scenario, not driving"
             )
         self.scenario = scn
-        self.domain = DrivingDomain.from_scenario(scn)
+        # The registered domain, built and checked as `qlap run` builds it.
+        self.domain = build_domain(scn)
         self.weights = _weights(scn, raw)
         self._loaded_for = (spec, raw)
 

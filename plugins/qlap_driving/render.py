@@ -22,11 +22,11 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from qlap_cli.api import MissingExtraError, QlapError
-from qlap_driving.domain import DrivingDomain
 from qlap_driving.dynamics import CarState
 
 if TYPE_CHECKING:
     from qlap_cli.api import RunResult
+    from qlap_driving.domain import DrivingDomain
 
 SUFFIXES = (".png", ".gif")
 

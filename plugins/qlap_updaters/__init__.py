@@ -4,8 +4,34 @@ from __future__ import annotations
 
 import numpy as np
 
-from qlap_cli.api import ATTENTION, FULL, UpdateInputs, Updater, hookimpl
+from qlap_cli.api import ATTENTION, FULL, Param, UpdateInputs, Updater, hookimpl
 from qlap_updaters import rules
+
+# The ``learning:`` parameters of the rules below (paper Appendix A defaults). Rules that share
+# one declare the same Param, so a scenario sets it once for all of them.
+ALPHA = Param(
+    "alpha", 1.0, low=0.0, positive=True, description="prior precision scale α; lr fallback"
+)
+K = Param("k", 1.2, low=0.0, positive=True, description="language variance scale k")
+EPS_PRIOR = Param(
+    "eps_prior",
+    1e-6,
+    low=0.0,
+    positive=True,
+    description="ε_prior: precision of a gated-out feature",
+)
+EPS_VAR = Param("eps_var", 1e-3, low=0.0, positive=True, description="ε_var of the variance")
+P = Param("p", 2.0, low=0.0, description="exponent p of the language variance")
+CAP = Param("cap", 5.0, low=0.0, description="μ capped at cap·|ΔΦ|")
+REFERENCE_EPS = Param(
+    "reference_eps",
+    1e-4,
+    low=0.0,
+    positive=True,
+    description="the single ε of the authors' confidence term",
+)
+QUICKLAP_PARAMS = (ALPHA, K, EPS_PRIOR, EPS_VAR, P, CAP)
+REFERENCE_PARAMS = (ALPHA, K, P, REFERENCE_EPS)
 
 
 def _map_params(x: UpdateInputs) -> dict[str, float]:
@@ -33,6 +59,13 @@ def _quicklap(x: UpdateInputs) -> np.ndarray:
     return rules.quicklap(x.dphi, i.gate, i.confidence, i.mu, cap=x.params.cap, **_map_params(x))
 
 
+def _quicklap_terms(x: UpdateInputs) -> dict[str, np.ndarray]:
+    """What ``qlap parse`` shows of QuickLAP's step: μ capped, and the weights of ΔΦ and μ."""
+    i = x.interpretation
+    w_phi, w_mu = rules.fusion_weights(i.gate, i.confidence, **_map_params(x))
+    return {"mu_capped": rules.cap_mu(i.mu, x.dphi, x.params.cap), "w_phi": w_phi, "w_mu": w_mu}
+
+
 def _reference_params(x: UpdateInputs) -> dict[str, float]:
     p = x.params
     return {"alpha": p.alpha, "k": p.k, "eps": p.reference_eps, "p": p.p}
@@ -53,25 +86,32 @@ def _oracle(x: UpdateInputs) -> np.ndarray:
 
 
 UPDATERS = (
-    Updater("phri", _phri, description="physical only: Δθ = lr·ΔΦ (learning.lr.phri)"),
+    Updater(
+        "phri", _phri, description="physical only: Δθ = lr·ΔΦ (learning.lr.phri)", params=(ALPHA,)
+    ),
     Updater(
         "masked",
         _masked,
         language=ATTENTION,
         description="pHRI gated by LM_att: Δθ_i = α(r_i+ε_prior)ΔΦ_i (learning.lr.masked "
         "replaces α)",
+        params=(ALPHA, EPS_PRIOR),
     ),
     Updater(
         "language-only",
         _language_only,
         language=FULL,
         description="QuickLAP without the physical term: Δθ_i = capped μ_i/(Λ_iσ²_i+1)",
+        params=QUICKLAP_PARAMS,
+        explain=_quicklap_terms,
     ),
     Updater(
         "quicklap",
         _quicklap,
         language=FULL,
         description="QuickLAP MAP update: Δθ_i = (σ²_iΔΦ_i + capped μ_i)/(Λ_iσ²_i+1)",
+        params=QUICKLAP_PARAMS,
+        explain=_quicklap_terms,
     ),
     Updater(
         "no-context",
@@ -81,12 +121,14 @@ UPDATERS = (
         show_weights=False,
         description="language-only, the interpreter shown neither ΔΦ nor the current weights "
         "(the paper's No-Context baseline)",
+        params=QUICKLAP_PARAMS,
     ),
     Updater(
         "quicklap-reference",
         _quicklap_reference,
         language=FULL,
         description="the authors' code: Δθ = r⊙(w_φΔΦ + w_μμ), 0/1 gate, no cap",
+        params=REFERENCE_PARAMS,
     ),
     Updater(
         "language-only-reference",
@@ -94,6 +136,7 @@ UPDATERS = (
         language=FULL,
         description="the authors' language-only code: Δθ = r⊙w_μμ, 0/1 gate, no cap",
         uses_dphi=False,
+        params=REFERENCE_PARAMS,
     ),
     Updater(
         "no-context-reference",
@@ -103,6 +146,7 @@ UPDATERS = (
         description="the authors' no-context code: language-only-reference, the interpreter "
         "shown no ΔΦ but the current weights",
         uses_dphi=False,
+        params=REFERENCE_PARAMS,
     ),
     Updater(
         "oracle",

@@ -15,8 +15,8 @@ import typer
 from qlap_cli import plugins
 from qlap_cli.cli import compare, listing, parse, run
 from qlap_cli.cli.common import app
+from qlap_cli.cli.keys import keys_app
 from qlap_cli.errors import QlapError
-from qlap_cli.keys import keys_app
 
 for _name, _command in (
     ("plugins", listing.plugins_command),

@@ -217,6 +217,22 @@ def _transcribe(lm: Any, path) -> str:
     return text
 
 
+def _term_columns(
+    terms: dict[str, dict[str, dict[str, float]]],
+) -> list[tuple[str, dict[str, float]]]:
+    """The columns of the rules' own terms (``explain()``): one per term name when every rule
+    reporting it agrees (QuickLAP and language-only share w_φ, w_μ), else one per rule."""
+    columns: list[tuple[str, dict[str, float]]] = []
+    names = dict.fromkeys(term for explained in terms.values() for term in explained)
+    for term in names:
+        values = [(rule, explained[term]) for rule, explained in terms.items() if term in explained]
+        if all(v == values[0][1] for _, v in values):
+            columns.append((term, values[0][1]))
+        else:
+            columns.extend((f"{rule}·{term}", v) for rule, v in values)
+    return columns
+
+
 def _print_parse(report: dict[str, Any]) -> None:
     from rich.table import Table
 
@@ -232,14 +248,18 @@ def _print_parse(report: dict[str, Any]) -> None:
         "gate r": "gate",
         "conf m": "confidence",
         "μ": "mu",
-        "μ capped": "mu_capped",
-        "w_φ": "w_phi",
-        "w_μ": "w_mu",
     }
     for column in keys:
         table.add_column(column, justify="right")
+    terms = _term_columns(report["terms"])
+    for column, _ in terms:
+        table.add_column(column, justify="right")
     for name in names:
-        table.add_row(name, *(f"{report[key][name]:+.3f}" for key in keys.values()))
+        table.add_row(
+            name,
+            *(f"{report[key][name]:+.3f}" for key in keys.values()),
+            *(f"{values[name]:+.3f}" for _, values in terms),
+        )
     console.print(table)
     if report["silent"]:
         console.print(

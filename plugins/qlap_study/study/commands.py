@@ -15,7 +15,7 @@ from qlap_cli.api import (
     make_console,
     user_errors,
 )
-from qlap_study.cli import JoystickAxesOpt
+from qlap_study.options import JoystickAxesOpt
 
 
 @user_errors

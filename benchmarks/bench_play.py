@@ -64,7 +64,7 @@ def robosuite() -> None:
     import pygame
 
     from qlap_cli import assemble
-    from qlap_study.scenes.robosuite import RobosuiteScene
+    from qlap_robosuite.live import RobosuiteScene
 
     scn = assemble.scenario("robosuite/two_block")
     dom = assemble.domain(scn)

@@ -40,6 +40,7 @@ EXPORTS: dict[str, str] = {
     "short": "qlap_cli.fields:short",
     "describe": "qlap_cli.fields:describe",
     "Domain": "qlap_cli.domain:Domain",
+    "Axes": "qlap_cli.domain:Axes",
     # Learning rules (docs/plugins.md).
     "Updater": "qlap_cli.updaters:Updater",
     "Param": "qlap_cli.updaters:Param",

@@ -10,9 +10,27 @@ every answer.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
+
+
+@dataclass(frozen=True)
+class Axes:
+    """What a person does with a live input device, each axis in [-1, 1] from their point of
+    view: ``forward`` (push, accelerate), ``right`` (steer or move right), ``up`` (lift)."""
+
+    forward: float = 0.0
+    right: float = 0.0
+    up: float = 0.0
+
+    def active(self, deadzone: float) -> bool:
+        """Whether the person is doing anything (any axis beyond ``deadzone``)."""
+        return max(abs(self.forward), abs(self.right), abs(self.up)) > deadzone
+
+    def as_dict(self) -> dict[str, float]:
+        return {"forward": self.forward, "right": self.right, "up": self.up}
 
 
 @runtime_checkable
@@ -24,6 +42,12 @@ class Domain(Protocol):
     ``render(result, path)`` is optional: it draws a :class:`qlap_cli.runner.RunResult`.
     ``control_scale`` is optional too: an array, one number per control, saying how large a
     full control is (the ``noisy`` human sizes its noise by it).
+
+    For ``qlap play`` (docs/domains.md) a domain may offer ``live_scene(scenario)``, an object
+    whose ``paint(surface, world, robot_world)`` draws a world on a pygame surface (the robot's
+    counterfactual world too, during a correction, else ``None``), and ``live_controls()``,
+    an object with ``size`` (numbers per control), ``dt`` (seconds per step) and
+    ``control(axes, world)`` turning the person's :class:`Axes` into the domain's control.
     """
 
     def reset(self, seed: int) -> Any:

@@ -67,6 +67,18 @@ class DrivingDomain:
         """The size of a full control (acceleration, turn rate): the planner's bound."""
         return np.full(2, self.config.planner.control_bound)
 
+    def live_scene(self, scenario: Scenario) -> Any:
+        """``qlap play``'s picture: the road from above (qlap_driving.live)."""
+        from qlap_driving.live import DrivingScene
+
+        return DrivingScene(self, scenario)
+
+    def live_controls(self) -> Any:
+        """``qlap play``'s controls: throttle and steering from the device's axes."""
+        from qlap_driving.live import DrivingControls
+
+        return DrivingControls.for_domain(self)
+
     def layout(self, seed: int) -> Layout:
         """The geometry of an episode with ``seed`` (for drawing, or to inspect the jitter)."""
         cfg = self.config

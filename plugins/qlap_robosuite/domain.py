@@ -98,6 +98,18 @@ class RobosuiteDomain:
         """The size of a full control (a Cartesian velocity): the transport speed bound."""
         return np.full(3, self.task.transport.speed)
 
+    def live_scene(self, scenario: Scenario) -> Any:
+        """``qlap play``'s picture: robosuite's front camera (qlap_robosuite.live)."""
+        from qlap_robosuite.live import RobosuiteScene
+
+        return RobosuiteScene(self, scenario)
+
+    def live_controls(self) -> Any:
+        """``qlap play``'s controls: the device's axes as an end-effector velocity."""
+        from qlap_robosuite.live import ArmControls
+
+        return ArmControls.for_domain(self)
+
     # --- the simulator ---------------------------------------------------------------------
 
     def layout(self, seed: int) -> Layout:

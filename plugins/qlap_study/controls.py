@@ -7,107 +7,67 @@ Every input device reports :class:`Axes` in [-1, 1] from the person's point of v
 
 from __future__ import annotations
 
-from dataclasses import dataclass
 from typing import Any, Protocol
 
 import numpy as np
 
-from qlap_cli.api import QlapError
+from qlap_cli.api import Axes, QlapError
 
-
-@dataclass(frozen=True)
-class Axes:
-    forward: float = 0.0
-    right: float = 0.0
-    up: float = 0.0
-
-    def active(self, deadzone: float) -> bool:
-        """Whether the person is doing anything (any axis beyond ``deadzone``)."""
-        return max(abs(self.forward), abs(self.right), abs(self.up)) > deadzone
-
-    def as_dict(self) -> dict[str, float]:
-        return {"forward": self.forward, "right": self.right, "up": self.up}
+__all__ = ["Axes", "ControlMap", "control_map", "control_size", "live_controls", "step_seconds"]
 
 
 class ControlMap(Protocol):
+    """What a domain's ``live_controls()`` returns: the control's length, the seconds one
+    step takes (the window's real-time pace) and the control for the person's axes."""
+
     size: int
+    dt: float
 
     def control(self, axes: Axes, world: Any) -> np.ndarray:
         """The domain control for ``axes`` in ``world`` (all zero axes: the neutral input)."""
 
 
-class DrivingControls:
-    """Driving: ``[acceleration, heading rate]``.
-
-    Full forward/back is ± the planner's control bound; full right turns at ``steer_rate``
-    (heading grows to the left, hence the minus). With no forward input the car holds its
-    speed (acceleration cancels friction), so a correction that only steers does not also
-    teach the robot to slow down.
-    """
-
-    size = 2
-
-    def __init__(self, bound: float, friction: float, steer_rate: float | None = None) -> None:
-        self.bound = bound
-        self.friction = friction
-        self.steer_rate = bound if steer_rate is None else steer_rate
-
-    @classmethod
-    def for_domain(cls, domain: Any) -> DrivingControls:
-        cfg = domain.config
-        return cls(cfg.planner.control_bound, cfg.friction)
-
-    @staticmethod
-    def dt_of(domain: Any) -> float:
-        return float(domain.config.dt)
-
-    def control(self, axes: Axes, world: Any) -> np.ndarray:
-        v = float(world.ego.v)
-        acc = axes.forward * self.bound if axes.forward else self.friction * v * abs(v)
-        return np.array([acc, 0.0 - axes.right * self.steer_rate])
+def live_controls(domain: Any) -> ControlMap | None:
+    """The domain's control map (its optional ``live_controls()``, see docs/domains.md), or
+    ``None`` for a domain that offers none."""
+    offer = getattr(domain, "live_controls", None)
+    if offer is None:
+        return None
+    controls = offer()
+    size, dt = getattr(controls, "size", None), getattr(controls, "dt", None)
+    if not callable(getattr(controls, "control", None)) or not isinstance(size, int) or size < 1:
+        raise QlapError(
+            f"{_name(domain)}: live_controls() returned {type(controls).__name__}; return an "
+            "object with size (the number of controls), dt (seconds per step) and "
+            "control(axes, world) (see docs/domains.md)"
+        )
+    if isinstance(dt, bool) or not isinstance(dt, int | float) or not dt > 0:
+        raise QlapError(f"{_name(domain)}: live_controls().dt is {dt!r}; give seconds per step")
+    return controls
 
 
-class ArmControls:
-    """The robosuite arm: end-effector velocity ``[vx, vy, vz]`` (m/s, world frame).
-
-    Seen from robosuite's front camera, the robot faces the person: pushing forward moves the
-    hand away from the person (towards the robot's base, −x), right is the robot's left (+y).
-    Full deflection is the transport speed bound.
-    """
-
-    size = 3
-
-    def __init__(self, speed: float) -> None:
-        self.speed = speed
-
-    @classmethod
-    def for_domain(cls, domain: Any) -> ArmControls:
-        return cls(domain.task.transport.speed)
-
-    @staticmethod
-    def dt_of(domain: Any) -> float:
-        return float(domain.task.dt)
-
-    def control(self, axes: Axes, world: Any) -> np.ndarray:
-        return self.speed * np.array([-axes.forward, axes.right, axes.up])
+def step_seconds(domain: Any) -> float | None:
+    """Seconds of one step (the real-time pace), ``None`` if the domain does not say."""
+    controls = live_controls(domain)
+    return None if controls is None else float(controls.dt)
 
 
-MAPS = {"driving": DrivingControls, "robosuite": ArmControls}
-SIZES = {name: cls.size for name, cls in MAPS.items()}
-
-
-def step_seconds(domain_name: str, domain: Any) -> float | None:
-    """Seconds of one step of a built-in domain (the real-time pace), ``None`` if unknown."""
-    cls = MAPS.get(domain_name)
-    return None if cls is None else cls.dt_of(domain)
+def control_size(domain: Any) -> int | None:
+    """How many numbers the domain's control has, ``None`` if it does not say."""
+    controls = live_controls(domain)
+    return None if controls is None else controls.size
 
 
 def control_map(domain_name: str, domain: Any) -> ControlMap:
-    """The control map of a built-in domain, or a one-line error for others."""
-    cls = MAPS.get(domain_name)
-    if cls is None:
+    """The domain's control map, or a one-line error for a domain without one."""
+    controls = live_controls(domain)
+    if controls is None:
         raise QlapError(
-            f"--input: live input has no control mapping for the '{domain_name}' domain; "
-            f"use --input script:FILE (domains with one: {', '.join(MAPS)})"
+            f"--input: the '{domain_name}' domain offers no live controls (a live_controls() "
+            "method, see docs/domains.md); use --input script:FILE"
         )
-    return cls.for_domain(domain)
+    return controls
+
+
+def _name(domain: Any) -> str:
+    return getattr(domain, "label", None) or type(domain).__name__

@@ -207,12 +207,12 @@ def _person(
     window: Any | None,
     speech: Any | None,
 ) -> Person:
-    from qlap_study.controls import SIZES, control_map, step_seconds
+    from qlap_study.controls import control_map, control_size, step_seconds
 
     if not spec.live:
         from qlap_study.script import ScriptedPerson, read_script
 
-        script = read_script(spec.path, scn.episode.steps, SIZES.get(scn.domain))
+        script = read_script(spec.path, scn.episode.steps, control_size(dom))
         return ScriptedPerson(script, log)
     from qlap_study.devices import open_device
     from qlap_study.persons import LivePerson
@@ -224,7 +224,7 @@ def _person(
         controls,
         window,
         log,
-        grace_steps=round(options.grace_s / step_seconds(scn.domain, dom)),
+        grace_steps=round(options.grace_s / step_seconds(dom)),
         words_wait_s=options.words_wait_s,
         speech=speech,
     )

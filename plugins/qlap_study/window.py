@@ -102,8 +102,8 @@ class Window:
         from qlap_study.scenes import scene_for
 
         self._close_scene()
-        self.scene = scene_for(scn.domain, domain, scn)
-        self.dt = step_seconds(scn.domain, domain) or 0.1
+        self.scene = scene_for(domain, scn)
+        self.dt = step_seconds(domain) or 0.1
         self.steps = scn.episode.steps
         self.quit_requested = self.fast_forward = False
         self.held.clear()

@@ -15,8 +15,10 @@ from typer.testing import CliRunner
 
 from qlap_cli.cli import app
 from qlap_cli.errors import QlapError
+from qlap_driving.live import DrivingControls
+from qlap_robosuite.live import ArmControls
 from qlap_study import devices, speech
-from qlap_study.controls import ArmControls, Axes, DrivingControls
+from qlap_study.controls import Axes
 
 pygame = pytest.importorskip("pygame")
 runner = CliRunner()

@@ -12,7 +12,7 @@ pytest.importorskip("robosuite")
 def test_the_front_camera_frame_reaches_the_window(monkeypatch):
     monkeypatch.setenv("SDL_VIDEODRIVER", "dummy")
     from qlap_cli import assemble
-    from qlap_study.scenes.robosuite import RobosuiteScene
+    from qlap_robosuite.live import RobosuiteScene
 
     scn = assemble.scenario("robosuite/two_block")
     dom = assemble.domain(scn)

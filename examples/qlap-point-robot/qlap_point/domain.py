@@ -98,5 +98,18 @@ class PointDomain:
 
         draw(self.reset(result.seed).layout, result, Path(path))
 
+    def live_scene(self, scenario: Scenario) -> Any:
+        """``qlap play``'s picture of the field (qlap_point.live)."""
+        from qlap_point.live import PointScene
+
+        return PointScene(self.settings.raw)
+
+    def live_controls(self) -> Any:
+        """``qlap play``'s controls: the arrow keys (or a joystick) as a velocity."""
+        from qlap_point.live import PointControls
+
+        lay = self.settings.raw
+        return PointControls(lay.max_speed, lay.dt)
+
     def _features(self, lay: Layout, x: np.ndarray, y: np.ndarray, vx: np.ndarray) -> np.ndarray:
         return select(features(lay, x, y, vx), FEATURES, self.feature_names)

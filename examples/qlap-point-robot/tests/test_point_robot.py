@@ -125,3 +125,25 @@ def test_an_episode_is_deterministic(domain):
     again = evaluate(short, "phri", domain=domain, replay=False)
     np.testing.assert_array_equal(first.episode.features, again.episode.features)
     assert first.episode.features.shape == (30, 4)
+
+
+def test_live_play_gets_a_velocity_from_the_arrows_and_a_picture(domain):
+    from qlap_cli.api import Axes
+
+    controls = domain.live_controls()
+    assert (controls.size, controls.dt) == (2, 0.1)
+    world = domain.reset(7)
+    # Forward is up the screen (+y), right is along the path (+x), full deflection top speed 1.
+    np.testing.assert_array_equal(controls.control(Axes(forward=1.0), world), [0.0, 1.0])
+    np.testing.assert_array_equal(controls.control(Axes(right=-0.5), world), [-0.5, 0.0])
+    pygame = pytest.importorskip("pygame")
+    from qlap_point.live import ROBOT, PointScene
+
+    pygame.font.init()
+    surface = pygame.Surface((640, 400))
+    scene = domain.live_scene(load_scenario("point/slow-zone"))
+    assert isinstance(scene, PointScene)
+    scene.paint(surface, world, None)
+    # The robot starts at (0, 0): the centre line, 1 unit in from the field's left end.
+    scale = min((640 - 80) / (8.5 + 1.0 + 1.5), (400 - 80) / (2 * 2.0))
+    assert tuple(surface.get_at((round(40 + 1.0 * scale), 200)))[:3] == ROBOT

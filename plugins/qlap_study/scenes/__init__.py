@@ -1,7 +1,8 @@
 """Each domain's picture in the play window: ``paint(surface, world, robot_world)``.
 
-A domain may bring its own by having a ``live_scene(scenario)`` method; the built-in ones
-are here. A domain without a scene gets :class:`FactsScene`, its ``describe()`` facts as text.
+A domain brings its own by having a ``live_scene(scenario)`` method (docs/domains.md; qlap's
+driving and robosuite domains do). A domain without one gets :class:`FactsScene`, its
+``describe()`` facts as text.
 """
 
 from __future__ import annotations
@@ -25,16 +26,9 @@ class FactsScene:
             surface.blit(self.font.render(text, True, (230, 230, 230)), (20, 20 + 30 * i))
 
 
-def scene_for(domain_name: str, domain: Any, scenario: Any) -> Any:
+def scene_for(domain: Any, scenario: Any) -> Any:
+    """The domain's own scene (``live_scene(scenario)``), else its facts as text."""
     own = getattr(domain, "live_scene", None)
     if own is not None:
         return own(scenario)
-    if domain_name == "driving":
-        from qlap_study.scenes.driving import DrivingScene
-
-        return DrivingScene(domain, scenario)
-    if domain_name == "robosuite":
-        from qlap_study.scenes.robosuite import RobosuiteScene
-
-        return RobosuiteScene(domain, scenario)
     return FactsScene(domain, scenario)

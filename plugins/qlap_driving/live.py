@@ -1,14 +1,21 @@
-"""The driving scene drawn with pygame, top-down, the car driving up the screen (north).
+"""``qlap play`` for driving: the scene drawn with pygame, top-down, the car driving up the
+screen (north).
 
 Our own drawing in highway-env's colours: grey road, white edge lines, dashed lane
 dividers, yellow-orange cones, blue puddles, purple cars, the green ego, and during a
-correction the robot's counterfactual as a translucent red car.
+correction the robot's counterfactual as a translucent red car; and the controls a person's
+device axes become (:class:`DrivingControls`). DrivingDomain offers both as ``live_scene`` and
+``live_controls`` (docs/domains.md).
 """
 
 from __future__ import annotations
 
 import math
 from typing import Any
+
+import numpy as np
+
+from qlap_cli.api import Axes
 
 SCALE = 330.0  # pixels per simulator unit: a 0.14-wide lane is 46 px
 EGO_AT = 0.85  # the ego's height on the panel (fraction from the top): more road ahead
@@ -94,3 +101,33 @@ class DrivingScene:
         self.pg.draw.polygon(surface, colour, corners)
         nose = at(x + c * length * 0.4, y + s * length * 0.4)
         self.pg.draw.circle(surface, (20, 20, 20), nose, 3)
+
+
+class DrivingControls:
+    """Driving: ``[acceleration, heading rate]``.
+
+    Full forward/back is ± the planner's control bound; full right turns at ``steer_rate``
+    (heading grows to the left, hence the minus). With no forward input the car holds its
+    speed (acceleration cancels friction), so a correction that only steers does not also
+    teach the robot to slow down.
+    """
+
+    size = 2
+
+    def __init__(
+        self, bound: float, friction: float, steer_rate: float | None = None, dt: float = 0.1
+    ) -> None:
+        self.dt = dt
+        self.bound = bound
+        self.friction = friction
+        self.steer_rate = bound if steer_rate is None else steer_rate
+
+    @classmethod
+    def for_domain(cls, domain: Any) -> DrivingControls:
+        cfg = domain.config
+        return cls(cfg.planner.control_bound, cfg.friction, dt=cfg.dt)
+
+    def control(self, axes: Axes, world: Any) -> np.ndarray:
+        v = float(world.ego.v)
+        acc = axes.forward * self.bound if axes.forward else self.friction * v * abs(v)
+        return np.array([acc, 0.0 - axes.right * self.steer_rate])

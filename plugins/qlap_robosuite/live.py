@@ -15,9 +15,9 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.api import QlapError
+from qlap_cli.api import Axes, QlapError
 
-CAMERA = "frontview"  # the robot faces the person: see qlap_study.controls.ArmControls
+CAMERA = "frontview"  # the robot faces the person: see ArmControls below
 FRAME = (480, 360)
 
 
@@ -90,3 +90,25 @@ class RobosuiteScene:
         for line in lines:
             surface.blit(self.font.render(line, True, (230, 230, 230)), (16, y))
             y += 26
+
+
+class ArmControls:
+    """The robosuite arm: end-effector velocity ``[vx, vy, vz]`` (m/s, world frame).
+
+    Seen from robosuite's front camera, the robot faces the person: pushing forward moves the
+    hand away from the person (towards the robot's base, −x), right is the robot's left (+y).
+    Full deflection is the transport speed bound.
+    """
+
+    size = 3
+
+    def __init__(self, speed: float, dt: float = 0.05) -> None:
+        self.speed = speed
+        self.dt = dt
+
+    @classmethod
+    def for_domain(cls, domain: Any) -> ArmControls:
+        return cls(domain.task.transport.speed, dt=domain.task.dt)
+
+    def control(self, axes: Axes, world: Any) -> np.ndarray:
+        return self.speed * np.array([-axes.forward, axes.right, axes.up])

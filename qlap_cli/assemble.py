@@ -8,7 +8,7 @@ from typing import Any
 
 from qlap_cli import humans, plugins
 from qlap_cli.backends import LanguageBackend
-from qlap_cli.boundary import CheckedDomain, plugin_crash
+from qlap_cli.boundary import CheckedDomain, plugin_crash, try_domain
 from qlap_cli.errors import PluginError, QlapError
 from qlap_cli.scenario import Overrides, RuleCatalog, Scenario, load_scenario
 from qlap_cli.updaters import Updater
@@ -129,6 +129,39 @@ def domain(scn: Scenario) -> CheckedDomain:
     ):
         inner = build(scn)
     return CheckedDomain(inner, scn.feature_names, label)
+
+
+def checked_domain(scn: Scenario) -> CheckedDomain:
+    """:func:`domain`, stepped a few times before any episode (:func:`qlap_cli.boundary.
+    try_domain`): a domain whose numbers would be silently wrong fails here, on one line."""
+    built = domain(scn)
+    try_domain(built, scn)
+    return built
+
+
+def domain_checks() -> list[dict[str, Any]]:
+    """``qlap plugins --check``: every registered domain built from the first registered
+    scenario that uses it and tried (:func:`checked_domain`); ``status`` ``ok``, ``failed``
+    (with the ``error``) or ``unchecked`` (no registered scenario uses it)."""
+    first: dict[str, str] = {}
+    for name in registered_scenarios():
+        try:
+            first.setdefault(scenario(name).domain, name)
+        except QlapError:
+            continue  # qlap scenarios reports a scenario that does not load
+    out = []
+    for name in plugins.domains().names():
+        row: dict[str, Any] = {"domain": name, "scenario": first.get(name)}
+        if name not in first:
+            row.update(status="unchecked", error="no registered scenario uses it")
+        else:
+            try:
+                checked_domain(scenario(first[name]))
+                row.update(status="ok", error="")
+            except QlapError as err:
+                row.update(status="failed", error=str(err))
+        out.append(row)
+    return out
 
 
 def updater(name: str) -> Updater:

@@ -131,6 +131,31 @@ class RunResult:
         return rows
 
 
+def failed_result(
+    scn: Scenario,
+    method: str,
+    backend: LanguageBackend | None,
+    seed: int | None,
+    error: BaseException,
+    *,
+    human: dict[str, Any] | None = None,
+) -> dict[str, Any]:
+    """What ``qlap run --json`` and ``result.json`` hold for an episode that could not run
+    (the domain check failed, a plugin broke mid-episode): ``status`` ``failed`` and why."""
+    return {
+        "status": FAILED,
+        "error": " ".join(str(error).split()),
+        "scenario": scn.name,
+        "scenario_path": str(scn.path) if scn.path else None,
+        "domain": scn.domain,
+        "method": method,
+        "backend": dict(backend.describe()) if backend is not None else {"backend": None},
+        "human": dict(human or {"name": scn.human.name}),
+        "seed": scn.seed if seed is None else seed,
+        "features": list(scn.feature_names),
+    }
+
+
 @dataclass(frozen=True)
 class Update:
     """One update as it happened: the weights before and after, what the words were read as

@@ -177,6 +177,14 @@ def compare_command(
             humans.option(person["name"], scns[0])
         axes.insert(0, people)  # first, so --set human.sigma=... sets the chosen model's
     _check_axes(scns, upds, axes)
+    for scn in scns:
+        # Built and stepped before any episode, so a domain whose numbers would be silently
+        # wrong (a reset that ignores its seed, say) is reported now; the workers check it
+        # too, so its episodes are failed rows and the other scenarios' run.
+        try:
+            assemble.checked_domain(scn)
+        except QlapError as err:
+            print_warning(f"scenario {scn.name}: {err}; its episodes will be failed rows")
     words = plan.read_utterances(utterances)
     settings = backend.settings()
     network = False
@@ -239,11 +247,25 @@ def compare_command(
     if as_json:
         echo_json(data)
     if data["degraded"] or data["failed"]:
+        for reason, count in _distinct_errors(outcome.rows):
+            print_warning(f"{count} row{'' if count == 1 else 's'}: {reason}")
         print_error(
             f"{data['degraded']} degraded and {data['failed']} failed of {data['episodes']} "
             f"rows in {out_dir / RESULTS}; rerun the same command to retry them"
         )
         raise typer.Exit(1)
+
+
+def _distinct_errors(rows: list[dict]) -> list[tuple[str, int]]:
+    """Each distinct reason rows failed or fell back, with how many rows give it, most first."""
+    counts: dict[str, int] = {}
+    for row in rows:
+        reasons = [row.get("error") or ""] if row.get("status") == "failed" else []
+        if row.get("status") == "degraded":
+            reasons = str(row.get("fallback_reasons") or "").split(" | ")
+        for reason in dict.fromkeys(r for r in reasons if r):
+            counts[reason] = counts.get(reason, 0) + 1
+    return sorted(counts.items(), key=lambda item: -item[1])
 
 
 @user_errors

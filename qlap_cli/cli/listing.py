@@ -15,10 +15,21 @@ from qlap_cli.terminal import inert
 @user_errors
 def plugins_command(
     as_json: Annotated[bool, typer.Option("--json", help="Print JSON instead of a table.")] = False,
+    check: Annotated[
+        bool,
+        typer.Option(
+            "--check",
+            help="Also build and step every domain from a scenario of its own: same seed twice "
+            "gives the same features, step() leaves its inputs alone, features are in scale.",
+        ),
+    ] = False,
 ) -> None:
     """List installed plugins (distribution, version, description) and every domain, backend,
     rule, human model and scenario they registered. A plugin that was skipped says why."""
     summaries = plugins.plugin_summaries()
+    if check:
+        _check_domains(as_json)
+        return
     if as_json:
         echo_json(summaries)
         return
@@ -44,6 +55,24 @@ def plugins_command(
             if entry["kind"] != "scenario":
                 names.add_row(entry["kind"], entry["name"], s["name"], entry["description"])
     console.print(names)
+
+
+def _check_domains(as_json: bool) -> None:
+    checks = assemble.domain_checks()
+    if as_json:
+        echo_json(checks)
+    else:
+        console = make_console()
+        for c in checks:
+            where = f" ({c['scenario']})" if c["scenario"] else ""
+            said = c["status"] + (f": {c['error']}" if c["error"] else "")
+            console.print(f"domain {c['domain']}{where}: {said}", style=_STYLES[c["status"]])
+    failed = [c["domain"] for c in checks if c["status"] == "failed"]
+    if failed:
+        raise QlapError(f"qlap plugins --check: the {', '.join(failed)} domain check failed")
+
+
+_STYLES = {"ok": "green", "failed": "red", "unchecked": "yellow"}
 
 
 @user_errors

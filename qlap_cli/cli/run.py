@@ -104,21 +104,30 @@ def run_command(
     lm = backend.build(scn) if upd.uses_language else None
     out_dir = outputs.output_dir(out) if out else None
     render_path = _render_path(render) if render else None
-    dom = assemble.domain(scn)
     episodes = episodes_evaluated(regret=regret, replay_seeds=replay_seeds)
-    with EpisodeProgress(scn.episode.steps * episodes, f"{scn.name} {upd.name}") as advance:
-        result = evaluate(
-            scn,
-            upd,
-            lm,
-            person,
-            domain=dom,
-            utterance=utterance,
-            seed=seed,
-            regret=regret,
-            replay_seeds=replay_seeds,
-            progress=advance,
-        )
+    try:
+        dom = assemble.checked_domain(scn)
+        with EpisodeProgress(scn.episode.steps * episodes, f"{scn.name} {upd.name}") as advance:
+            result = evaluate(
+                scn,
+                upd,
+                lm,
+                person,
+                domain=dom,
+                utterance=utterance,
+                seed=seed,
+                regret=regret,
+                replay_seeds=replay_seeds,
+                progress=advance,
+            )
+    except QlapError as err:
+        # The failed result is written like any other, so a script sees why.
+        failed = runner.failed_result(scn, upd.name, lm, seed, err, human=person.as_dict())
+        if out_dir is not None:
+            outputs.write_json(out_dir / "result.json", failed)
+        if as_json:
+            echo_json(failed)
+        raise
     data = result.as_dict()
     if out_dir is not None:
         outputs.write_json(out_dir / "result.json", data)

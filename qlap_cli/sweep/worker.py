@@ -36,7 +36,7 @@ def _scenario_and_domain(path: str, setting: str) -> tuple[Any, Any]:
     scn = _scenario(path, setting)
     key = (path, _world(scn))
     if key not in _DOMAINS:
-        _DOMAINS[key] = assemble.domain(scn)
+        _DOMAINS[key] = assemble.checked_domain(scn)
     return scn, _DOMAINS[key]
 
 

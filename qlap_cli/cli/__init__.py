@@ -8,26 +8,63 @@ from __future__ import annotations
 
 import gc
 import os
-import sys
 
 import typer
 
-from qlap_cli import plugins
-from qlap_cli.cli import compare, listing, parse, run
-from qlap_cli.cli.common import app
+from qlap_cli.cli.common import LazyCommand, OneLineErrors, app
 from qlap_cli.cli.keys import keys_app
-from qlap_cli.errors import QlapError
 
-for _name, _command in (
-    ("plugins", listing.plugins_command),
-    ("scenarios", listing.scenarios_command),
-    ("parse", parse.parse_command),
-    ("run", run.run_command),
-    ("compare", compare.compare_command),
-    ("report", compare.report_command),
-):
-    app.command(_name)(_command)
+#: qlap's own commands, imported when run (the summaries are what `qlap --help` lists).
+OneLineErrors.lazy = {
+    "plugins": LazyCommand(
+        "qlap_cli.cli.listing:plugins_command",
+        "List installed plugins (distribution, version, description) and every domain, "
+        "backend, rule, human model and scenario they registered. A plugin that was skipped "
+        "says why.",
+    ),
+    "scenarios": LazyCommand(
+        "qlap_cli.cli.listing:scenarios_command",
+        "List the registered scenarios (qlap's and plugins'): their short names, domains, "
+        "features and utterances. Every command accepts the short name.",
+    ),
+    "parse": LazyCommand(
+        "qlap_cli.cli.parse:parse_command",
+        "Interpret one utterance in a correction's context and show each rule's Δθ.",
+    ),
+    "run": LazyCommand(
+        "qlap_cli.cli.run:run_command",
+        "Run one closed-loop episode: the robot drives, the simulated human corrects and "
+        "speaks, the chosen rule learns.",
+    ),
+    "compare": LazyCommand(
+        "qlap_cli.cli.compare:compare_command",
+        "Run every (scenario, method, human, setting, utterance, seed) episode; resume where "
+        "a run stopped.",
+    ),
+    "report": LazyCommand(
+        "qlap_cli.cli.compare:report_command",
+        "Re-print a sweep's tables and redraw its figures from results.csv (finished or not); "
+        "for folders of `qlap run --out` or `qlap play --out` results, their tables over them.",
+    ),
+}
 app.add_typer(keys_app, name="keys")
+
+
+def _plugin_commands() -> dict[str, typer.core.TyperCommand]:
+    """The commands plugins add (``register_commands``): loaded on first need, so importing
+    this module or `qlap --help` of a qlap command loads no plugin. A broken plugin is skipped
+    with a warning; a bad QLAP_LOAD_PLUGINS is a QlapError."""
+    from qlap_cli import plugins
+
+    plugins.load_plugins()
+    extra = typer.Typer()
+    plugins.add_commands(extra)
+    if not extra.registered_commands and not extra.registered_groups:
+        return {}
+    return dict(typer.main.get_group(extra).commands)
+
+
+OneLineErrors.plugin_commands = staticmethod(_plugin_commands)
 
 __all__ = ["app", "main"]
 
@@ -45,13 +82,3 @@ def main() -> None:
         # litellm's object graph takes seconds to garbage-collect at interpreter exit (even
         # after Ctrl-C); frozen objects are skipped, and the process is ending anyway.
         gc.freeze()
-
-
-# Third-party plugins may add commands; loading them here keeps `qlap --help` complete. A
-# broken plugin is skipped with a warning; only a bad QLAP_LOAD_PLUGINS stops here.
-try:
-    plugins.load_plugins()
-    plugins.add_commands(app)
-except QlapError as _err:
-    typer.echo(f"error: {_err}", err=True)
-    sys.exit(1)

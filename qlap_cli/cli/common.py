@@ -36,9 +36,69 @@ def print_warning(message: Any) -> None:
 _CLICK_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
 
 
+@dataclass(frozen=True)
+class LazyCommand:
+    """A command imported only when it runs: ``module:function`` and the one paragraph
+    ``qlap --help`` lists it with (tests/test_startup.py keeps it equal to the docstring's)."""
+
+    target: str
+    summary: str
+
+
 class OneLineErrors(TyperGroup):
     """Bad flags (a value out of range, a missing option) end in one ``error:`` line naming the
-    flag and pointing at ``--help``, like every other bad input, instead of a usage box."""
+    flag and pointing at ``--help``, like every other bad input, instead of a usage box.
+
+    Commands load lazily, so ``qlap --help`` imports no numpy, simulator or sweep code:
+    qlap's own from :attr:`lazy` when one is run, plugins' (``register_commands``) when a
+    command that is not qlap's is asked for or the commands are listed.
+    """
+
+    #: qlap's own commands, in ``--help`` order (filled in by :mod:`qlap_cli.cli`).
+    lazy: dict[str, LazyCommand] = {}
+    #: The plugins' commands, by name (set by :mod:`qlap_cli.cli`; it loads the plugins).
+    plugin_commands: Callable[[], dict[str, Any]] | None = None
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self._listing = False
+        self._with_plugins = False
+
+    def list_commands(self, ctx: Any) -> list[str]:
+        self._add_plugin_commands()
+        return [*self.lazy, *(n for n in super().list_commands(ctx) if n not in self.lazy)]
+
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        if cmd_name in self.commands:
+            return self.commands[cmd_name]
+        lazy = self.lazy.get(cmd_name)
+        if lazy is not None:
+            if self._listing:  # the listing needs only the summary
+                return typer.core.TyperCommand(cmd_name, help=lazy.summary)
+            self.commands[cmd_name] = _typer_command(cmd_name, lazy.target)
+            return self.commands[cmd_name]
+        self._add_plugin_commands()
+        return self.commands.get(cmd_name)
+
+    def format_help(self, ctx: Any, formatter: Any) -> None:
+        self._listing = True
+        try:
+            super().format_help(ctx, formatter)
+        finally:
+            self._listing = False
+
+    def _add_plugin_commands(self) -> None:
+        if self._with_plugins or self.plugin_commands is None:
+            return
+        self._with_plugins = True
+        try:
+            found = self.plugin_commands()
+        except QlapError as err:  # only a bad QLAP_LOAD_PLUGINS gets here
+            print_error(err)
+            raise typer.Exit(1) from None
+        for name, command in found.items():
+            if name not in self.lazy:
+                self.commands.setdefault(name, command)
 
     def main(self, args: Sequence[str] | None = None, **kwargs: Any) -> Any:
         standalone = kwargs.pop("standalone_mode", True)
@@ -65,6 +125,22 @@ class OneLineErrors(TyperGroup):
         if standalone:
             sys.exit(code)
         return code
+
+
+def _typer_command(name: str, target: str) -> Any:
+    """The click command typer makes of the function ``target`` (``module:function``)."""
+    import importlib
+
+    from typer.main import get_command_from_info
+    from typer.models import CommandInfo
+
+    module, _, attr = target.partition(":")
+    function = getattr(importlib.import_module(module), attr)
+    return get_command_from_info(
+        CommandInfo(name=name, callback=function),
+        pretty_exceptions_short=app.pretty_exceptions_short,
+        rich_markup_mode=app.rich_markup_mode,
+    )
 
 
 app = typer.Typer(

@@ -86,6 +86,8 @@ EXPORTS: dict[str, str] = {
     "nmse": "qlap_cli.metrics:nmse",
     "nmse_mean": "qlap_cli.metrics:nmse_mean",
     "mean_sem": "qlap_cli.sweep.summary:mean_sem",
+    "jsonable": "qlap_cli.serialize:jsonable",
+    "__version__": "qlap_cli:__version__",
     # Building the pieces a command needs from names (scenarios, rules, domains, backends).
     "load_scenario": "qlap_cli.assemble:scenario",
     "resolve_scenario_path": "qlap_cli.assemble:resolve_scenario_path",
@@ -113,7 +115,7 @@ EXPORTS: dict[str, str] = {
     "ScriptedChat": "qlap_cli.testing:ScriptedChat",
 }
 
-__all__ = sorted(EXPORTS)
+__all__ = sorted(n for n in EXPORTS if not n.startswith("_"))
 
 
 def __getattr__(name: str) -> Any:

@@ -94,5 +94,6 @@ def evaluate(
 
 def episodes_evaluated(*, regret: bool = False, replay: bool = True, replay_seeds: int = 0) -> int:
     """How many episodes :func:`evaluate` runs at most (for a progress bar's length): the
-    episode, the oracle's, and two replays (the rule's and θ*'s) per replay seed."""
-    return 1 + int(regret) + (2 * (1 + replay_seeds) if replay else 0)
+    episode, the oracle's, and up to three replays per replay seed (θ*, the final weights,
+    their direction at θ*'s length)."""
+    return 1 + int(regret) + (3 * (1 + replay_seeds) if replay else 0)

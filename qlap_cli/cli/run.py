@@ -206,6 +206,11 @@ def print_run(
             f"replay without corrections, seed {replay['seed']}: regret {replay['regret']:.2f} "
             f"(θ*·ΣΦ {replay['return']:.2f}; θ* itself {replay['oracle_return']:.2f})"
         )
+        if "regret_direction" in replay:
+            console.print(
+                f"replay of the weights' direction at ‖θ*‖: regret "
+                f"{replay['regret_direction']:.2f} (θ*·ΣΦ {replay['return_direction']:.2f})"
+            )
     held = replay.get("held_out")
     if held:
         console.print(

@@ -60,25 +60,41 @@ class OneLineErrors(TyperGroup):
     plugin_commands: Callable[[], dict[str, Any]] | None = None
 
     def __init__(self, *args: Any, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
         self._listing = False
         self._with_plugins = False
+        super().__init__(*args, **kwargs)
+
+    @property
+    def commands(self) -> dict[str, Any]:
+        """Every command, loaded (what a walk of the command tree sees, e.g. the docs test);
+        running one command loads only that one."""
+        for name in self.lazy:
+            self.get_command(None, name)
+        self._add_plugin_commands()
+        return self._commands
+
+    @commands.setter
+    def commands(self, value: dict[str, Any]) -> None:
+        self._commands = dict(value)
+
+    def add_command(self, cmd: Any, name: str | None = None) -> None:
+        self._commands[name or cmd.name] = cmd
 
     def list_commands(self, ctx: Any) -> list[str]:
         self._add_plugin_commands()
-        return [*self.lazy, *(n for n in super().list_commands(ctx) if n not in self.lazy)]
+        return [*self.lazy, *(n for n in self._commands if n not in self.lazy)]
 
     def get_command(self, ctx: Any, cmd_name: str) -> Any:
-        if cmd_name in self.commands:
-            return self.commands[cmd_name]
+        if cmd_name in self._commands:
+            return self._commands[cmd_name]
         lazy = self.lazy.get(cmd_name)
         if lazy is not None:
             if self._listing:  # the listing needs only the summary
                 return typer.core.TyperCommand(cmd_name, help=lazy.summary)
-            self.commands[cmd_name] = _typer_command(cmd_name, lazy.target)
-            return self.commands[cmd_name]
+            self._commands[cmd_name] = _typer_command(cmd_name, lazy.target)
+            return self._commands[cmd_name]
         self._add_plugin_commands()
-        return self.commands.get(cmd_name)
+        return self._commands.get(cmd_name)
 
     def format_help(self, ctx: Any, formatter: Any) -> None:
         self._listing = True
@@ -98,7 +114,7 @@ class OneLineErrors(TyperGroup):
             raise typer.Exit(1) from None
         for name, command in found.items():
             if name not in self.lazy:
-                self.commands.setdefault(name, command)
+                self._commands.setdefault(name, command)
 
     def main(self, args: Sequence[str] | None = None, **kwargs: Any) -> Any:
         standalone = kwargs.pop("standalone_mode", True)

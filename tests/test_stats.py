@@ -53,6 +53,7 @@ def test_bootstrap_ci_is_scipys_bca_over_distinct_values():
     # Copies change nothing: five identical seeds are one outcome.
     assert stats.bootstrap_ci(values * 5) == ci
     assert stats.bootstrap_ci([0.5] * 30) is None
+    assert stats.bootstrap_ci(values[:5]) is None  # fewer than six distinct outcomes
     # Rebuilt from the same rows, the same interval to the last digit.
     assert stats.bootstrap_ci(values) == ci
 
@@ -77,12 +78,16 @@ def test_paired_on_a_known_set():
 
 
 def test_paired_verdicts_within_noise_and_undetermined():
-    mixed = stats.paired([1.0, 2.0, 3.0, 4.0], [2.0, 1.0, 4.0, 3.0])
+    mixed = stats.paired([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [2.0, 1.0, 4.0, 3.0, 6.0, 5.0])
     assert mixed.diff == 0.0 and mixed.verdict == "within noise"
     assert mixed.p_value == 1.0 and mixed.p_improve == 0.5
     # Every unit gave the same difference: no spread to judge noise by.
-    same = stats.paired([1.0, 1.0, 1.0], [2.0, 2.0, 2.0])
-    assert (same.n, same.n_effective, same.ci, same.verdict) == (3, 1, None, "undetermined")
+    same = stats.paired([1.0, 2.0, 3.0, 4.0, 5.0, 6.0], [2.0, 3.0, 4.0, 5.0, 6.0, 7.0])
+    assert (same.n, same.n_effective, same.ci, same.verdict) == (6, 6, None, "undetermined")
+    # Five units, all won: no interval from so few (the sign test's p cannot go below 0.0625).
+    few = stats.paired([1.0, 2.0, 3.0, 4.0, 5.0], [2.0, 2.5, 3.5, 5.0, 7.0])
+    assert (few.ci, few.verdict, few.p_improve) == (None, "undetermined", 1.0)
+    assert few.p_value == pytest.approx(0.0625)
     empty = stats.paired([math.nan], [1.0])
     assert empty.n == 0 and empty.verdict == "undetermined"
     with pytest.raises(ValueError, match="2 rule values against 1"):
@@ -90,8 +95,8 @@ def test_paired_verdicts_within_noise_and_undetermined():
 
 
 def test_higher_is_better_metrics_flip_the_verdict_not_the_difference():
-    reference = [1.0, 1.1, 0.9, 1.2, 1.0]
-    rule = [2.0, 2.3, 1.8, 2.1, 2.2]
+    reference = [1.0, 1.1, 0.9, 1.2, 1.0, 1.05]
+    rule = [2.0, 2.3, 1.8, 2.1, 2.2, 2.15]
     result = stats.paired(rule, reference, lower_is_better=False)
     assert result.diff > 0 and result.verdict == "better" and result.p_improve == 1.0
 
@@ -116,3 +121,114 @@ def test_within_spread_is_the_pooled_standard_deviation_within_groups():
     assert stats.within_spread([[0.0, 1.0], [4.0, 5.0]]) == pytest.approx(0.5**0.5)
     assert stats.within_spread([[2.0, 2.0], [7.0]]) == 0.0
     assert math.isnan(stats.within_spread([[1.0], [2.0]]))
+
+
+UTTERANCES = ("a", "b", "c", "d", "e", "f")
+
+
+def rows_of(method, overrides, values, scenario="C"):
+    return [
+        {
+            "scenario": scenario,
+            "method": method,
+            "overrides": overrides,
+            "human": "expert",
+            "utterance": u,
+            "seed": seed,
+            "status": "ok",
+            "nmse": values[i][j],
+        }
+        for i, u in enumerate(UTTERANCES)
+        for j, seed in enumerate((1, 2))
+    ]
+
+
+def test_pairwise_matches_a_shared_setting_and_compares_each_tuned_rate():
+    from qlap_cli.sweep import summary
+
+    slow = [[0.5, 0.6]] * 6
+    fast = [[0.2, 0.3]] * 6
+    ours = [[0.3, 0.35], [0.25, 0.3], [0.4, 0.45], [0.3, 0.32], [0.28, 0.33], [0.36, 0.4]]
+    tuned = [
+        *rows_of("phri", "learning.lr.phri=0.5", slow),
+        *rows_of("phri", "learning.lr.phri=4", fast),
+        *rows_of("quicklap", "", ours),
+    ]
+    table = summary.pairwise(tuned)
+    assert table["reference"] == ["phri (learning.lr.phri=0.5)", "phri (learning.lr.phri=4)"]
+    nmse = {e["reference"]: e for e in table["entries"] if e["metric"] == "nmse"}
+    assert set(nmse) == set(table["reference"])
+    assert nmse["phri (learning.lr.phri=0.5)"]["diff"] == pytest.approx(4.04 / 12 - 0.55)
+    assert nmse["phri (learning.lr.phri=0.5)"]["verdict"] == "better"
+    assert nmse["phri (learning.lr.phri=4)"]["diff"] == pytest.approx(4.04 / 12 - 0.25)
+    assert nmse["phri (learning.lr.phri=4)"]["verdict"] == "worse"
+    # Sign tests over the six utterances (each averaged over its seeds): 6 of 6 either way.
+    # Holm over the two: the smaller p times 2, the larger times 1, made non-decreasing.
+    for e in nmse.values():
+        assert e["n"] == 12 and e["p_value"] == pytest.approx(0.03125)
+        assert e["p_adjusted"] == pytest.approx(0.0625)
+    # P(better) over the 11 distinct (rule, reference) pairs: one tie (0.3 against 0.3).
+    assert nmse["phri (learning.lr.phri=4)"]["p_improve"] == pytest.approx(0.5 / 11)
+    # A --set axis every rule ran: a rule at k=1 is matched with the reference at k=1 only.
+    shared = [
+        *rows_of("phri", "learning.k=1", slow),
+        *rows_of("phri", "learning.k=2", fast),
+        *rows_of("quicklap", "learning.k=1", ours),
+        *rows_of("quicklap", "learning.k=2", ours),
+    ]
+    entries = [e for e in summary.pairwise(shared)["entries"] if e["metric"] == "nmse"]
+    assert {(e["rule"], e["reference"]) for e in entries} == {
+        ("quicklap (learning.k=1)", "phri (learning.k=1)"),
+        ("quicklap (learning.k=2)", "phri (learning.k=2)"),
+    }
+    with pytest.raises(Exception, match="--against masked: not a rule of this sweep"):
+        summary.pairwise(shared, "masked")
+
+
+def width(ci):
+    return ci[1] - ci[0]
+
+
+def test_crossed_ci_counts_each_factor_for_the_spread_it_has():
+    utterances = np.array([0.21, 0.25, 0.27, 0.30, 0.33, 0.40])
+    # Five seeds that are copies: the interval is the utterances' own.
+    copies = np.repeat(utterances[:, None], 5, axis=1)
+    alone = stats.bootstrap_ci(utterances)
+    crossed = stats.crossed_ci(copies)
+    assert crossed == pytest.approx(alone, abs=0.05 * width(alone))
+    assert stats.independent_units(copies) == 6
+    # Seeds that move the sixth decimal do not make 30 units of evidence either.
+    near = copies + np.arange(5)[None, :] * 1e-6
+    assert width(stats.crossed_ci(near)) == pytest.approx(width(alone), rel=0.05)
+    assert width(stats.bootstrap_ci(near.ravel())) < 0.6 * width(alone)
+    # A rule that ignores the words: rows repeat, the seeds are the units.
+    seeds = np.array([0.50, 0.52, 0.47, 0.55, 0.49, 0.51, 0.53])
+    ignores = np.repeat(seeds[None, :], 6, axis=0)
+    assert stats.crossed_ci(ignores) == pytest.approx(
+        stats.bootstrap_ci(seeds), abs=0.05 * width(stats.bootstrap_ci(seeds))
+    )
+    # Five seeds and nothing else: too few units for an interval.
+    assert stats.crossed_ci(ignores[:, :5]) is None
+    # Noise across seeds on top of the utterances widens the interval.
+    noisy = copies + np.random.default_rng(3).normal(0, 0.05, copies.shape)
+    assert width(stats.crossed_ci(noisy)) > width(alone)
+
+
+def test_table_lays_values_out_by_their_labels():
+    grid = stats.table([1.0, 2.0, 3.0], ["a", "a", "b"], [1, 2, 1])
+    assert grid[0].tolist() == [1.0, 2.0] and grid[1, 0] == 3.0 and math.isnan(grid[1, 1])
+    # A missing cell drops its column from the interval rather than biasing it.
+    assert stats.crossed_ci(grid) is None
+
+
+def test_paired_on_a_crossed_table_tests_over_utterances():
+    rng = np.random.default_rng(7)
+    reference = np.repeat(rng.uniform(0.4, 0.6, 6)[:, None], 5, axis=1)
+    rule = reference - 0.1 + rng.normal(0, 1e-6, reference.shape)
+    rows = np.repeat(np.arange(6)[:, None], 5, axis=1).ravel()
+    cols = np.tile(np.arange(5), 6)
+    result = stats.paired(rule.ravel(), reference.ravel(), rows=rows, cols=cols)
+    assert (result.n, result.n_effective) == (30, 30)
+    # Six utterances of near-copies: the sign test's p is that of six units, not thirty.
+    assert result.p_value == pytest.approx(0.03125)
+    assert result.diff == pytest.approx(-0.1, abs=1e-5) and result.verdict == "better"

@@ -11,6 +11,7 @@ the method.
 
 from __future__ import annotations
 
+import itertools
 import math
 from collections import defaultdict
 from collections.abc import Iterable, Sequence
@@ -146,6 +147,7 @@ def by_scenario(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 "episodes": len(mine),
                 "seed_copies": copies,
                 "seed_spread": _seed_spread(mine, "nmse"),
+                "utterance_outcomes": _utterance_outcomes(mine, "nmse"),
                 "bimodal": [m for m in METRICS if bimodal_across_seeds(mine, m)],
                 **left.get((scenario, human, method, overrides), {"degraded": 0, "failed": 0}),
             }
@@ -162,18 +164,40 @@ def _values(rows: Iterable[dict[str, Any]], metric: str) -> list[float]:
     return [float(r[metric]) for r in rows if _finite(r.get(metric))]
 
 
-def _interval(rows: Sequence[dict[str, Any]], metric: str, prefix: str | None = None) -> dict:
-    """A cell's ``ci`` (95 % bootstrap interval of the mean over its distinct outcomes),
-    ``n`` (rows with the measure) and ``n_effective`` (distinct outcomes), keyed
-    ``<metric>_ci`` and so on unless ``prefix`` is given ("" for NMSE's plain names)."""
-    values = _values(rows, metric)
-    ci = stats.bootstrap_ci(values)
+def _interval(
+    rows: Sequence[dict[str, Any]],
+    metric: str,
+    prefix: str | None = None,
+    factor: str = "utterance",
+) -> dict:
+    """A cell's ``ci`` (95 % two-way bootstrap interval of the mean over its ``factor`` ×
+    seed table, :func:`~qlap_cli.sweep.stats.crossed_ci`), ``n`` (rows with the measure)
+    and ``n_effective`` (distinct outcomes), keyed ``<metric>_ci`` and so on unless
+    ``prefix`` is given ("" for NMSE's plain names)."""
+    mine = [r for r in rows if _finite(r.get(metric))]
+    values = _values(mine, metric)
+    grid = stats.table(values, [r[factor] for r in mine], _seed_columns(mine))
+    ci = stats.crossed_ci(grid)
     head = f"{metric}_" if prefix is None else prefix
     return {
         f"{head}ci": None if ci is None else list(ci),
         f"{head}n": len(values),
         f"{head}n_effective": stats.effective_n(values),
     }
+
+
+def _seed_columns(rows: Sequence[dict[str, Any]]) -> list[int]:
+    """Each row's seed as its rank among its scenario's seeds: the columns of a crossed
+    table, so scenarios whose seeds differ (``--seeds N`` counts from each scenario's own)
+    still share columns."""
+    seeds: dict[Any, set] = defaultdict(set)
+    for r in rows:
+        seeds[r.get("scenario")].add(r["seed"])
+    rank = {
+        scenario: {seed: i for i, seed in enumerate(sorted(values, key=str))}
+        for scenario, values in seeds.items()
+    }
+    return [rank[r.get("scenario")][r["seed"]] for r in rows]
 
 
 def _outcome(row: dict[str, Any]) -> tuple:
@@ -203,6 +227,15 @@ def _seed_spread(rows: Sequence[dict[str, Any]], metric: str) -> float:
         if _finite(r.get(metric)):
             per_utt[r["utterance"]].append(float(r[metric]))
     return stats.within_spread(list(per_utt.values()))
+
+
+def _utterance_outcomes(rows: Sequence[dict[str, Any]], metric: str) -> int:
+    """How many distinct per-utterance means a cell has (1 for a rule that ignores words)."""
+    per_utt: dict[str, list[float]] = defaultdict(list)
+    for r in rows:
+        if _finite(r.get(metric)):
+            per_utt[r["utterance"]].append(float(r[metric]))
+    return stats.effective_n([mean_sem(v)[0] for v in per_utt.values()])
 
 
 #: Seeds that move a cell's NMSE by less than this share of its mean are near-copies.
@@ -236,7 +269,12 @@ def cell_warnings(cells: Sequence[dict[str, Any]]) -> list[str]:
             out.append(
                 f"{name}: its seeds move NMSE by {c['seed_spread']:.2g} (standard deviation "
                 f"within an utterance, under {100 * NEAR_COPIES:g} % of its mean): they are "
-                "near-copies, not replicates, so its intervals are too narrow"
+                "near-copies, not replicates: "
+                + (
+                    f"its interval rests on its {c['utterances']} utterances alone"
+                    if c["utterance_outcomes"] > 1
+                    else "its interval over them is too narrow"
+                )
             )
         if c["bimodal"]:
             out.append(
@@ -246,10 +284,18 @@ def cell_warnings(cells: Sequence[dict[str, Any]]) -> list[str]:
     return out
 
 
-def by_human(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
+def by_human(
+    cells: Sequence[dict[str, Any]], rows: Sequence[dict[str, Any]] | None = None
+) -> list[dict[str, Any]]:
     """The robustness table from :func:`by_scenario`'s cells: NMSE and replay regrets per
-    (human, method, setting), the mean over scenarios of each scenario's value ± SEM and a
-    bootstrap interval across scenarios (with one scenario, that scenario's own)."""
+    (human, method, setting), the mean over scenarios of each scenario's value ± SEM across
+    scenarios (with one scenario, that scenario's own mean ± SEM). With the sweep's ``rows``,
+    each has the two-way bootstrap interval over its (scenario, utterance) × seed table."""
+    pooled: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
+    for r in _ok(_with_overrides(rows or [])):
+        pooled[(r["human"], r["method"], r["overrides"])].append(
+            {**r, "cluster": (r["scenario"], r["utterance"])}
+        )
     groups: dict[tuple, list[dict[str, Any]]] = defaultdict(list)
     for c in cells:
         groups[(c["human"], c["method"], c["overrides"])].append(c)
@@ -261,11 +307,13 @@ def by_human(cells: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
             values = [c[metric] for c in mine if _finite(c.get(metric))]
             if len(mine) == 1:
                 entry[metric], entry[sem] = mine[0].get(metric, math.nan), mine[0].get(sem)
-                entry[f"{head}ci"] = mine[0].get(f"{head}ci")
             else:
                 entry[metric], entry[sem] = mean_sem(values)
-                ci = stats.bootstrap_ci(values)
-                entry[f"{head}ci"] = None if ci is None else list(ci)
+            group = pooled.get((human, method, overrides))
+            if group:
+                entry.update(_interval(group, metric, head, factor="cluster"))
+            elif len(mine) == 1:
+                entry[f"{head}ci"] = mine[0].get(f"{head}ci")
         entry["episodes"] = sum(c["episodes"] for c in mine)
         entry["degraded"] = sum(c["degraded"] for c in mine)
         entry["failed"] = sum(c["failed"] for c in mine)
@@ -291,7 +339,7 @@ def by_utterance(rows: Sequence[dict[str, Any]]) -> list[dict[str, Any]]:
                 **_describe(method, overrides),
                 "nmse": mean,
                 "sem": sem,
-                **_interval(mine, "nmse", ""),
+                **_interval(mine, "nmse", "", factor="scenario"),
                 "episodes": len(mine),
                 **left.get((utterance, human, method, overrides), {"degraded": 0, "failed": 0}),
             }
@@ -431,71 +479,94 @@ def reference_labels(data_labels: Sequence[str], rows: Sequence[dict[str, Any]],
     return mine
 
 
+#: Rows keyed by label, then by matched unit (see :func:`matched_units`).
+Units = dict[str, dict[tuple, dict[str, Any]]]
+
+
+def matched_units(rows: Sequence[dict[str, Any]]) -> Units:
+    """The ok rows of each label, keyed by their unit: (scenario, human, utterance, seed, the
+    part of the setting every rule shares), so two labels' rows on the same unit match."""
+    ok = _ok(_with_overrides(rows))
+    shared = _shared_keys(ok)
+    out: Units = defaultdict(dict)
+    for r in ok:
+        setting = "; ".join(item for k, item in _override_items(r["overrides"]) if k in shared)
+        out[label(r["method"], r["overrides"])][(*(str(r[k]) for k in UNIT), setting)] = r
+    return out
+
+
+def compare_labels(
+    units: Units,
+    rule: str,
+    reference: str,
+    metric: str,
+    scenarios: Sequence[str] | None = None,
+    human: str | None = None,
+) -> stats.Paired:
+    """``rule`` against ``reference`` on ``metric`` over their matched units, within
+    ``scenarios`` and ``human`` when given (see :func:`~qlap_cli.sweep.stats.paired`)."""
+    matched = [
+        (units[rule][u], r)
+        for u, r in units.get(reference, {}).items()
+        if u in units.get(rule, {})
+        and (scenarios is None or u[0] in scenarios)
+        and (human is None or u[1] == human)
+    ]
+    references = [b for _, b in matched]
+    return stats.paired(
+        [_measure(a, metric) for a, _ in matched],
+        [_measure(b, metric) for b in references],
+        lower_is_better=METRICS.get(metric, True),
+        rows=[(b["scenario"], b["human"], b["overrides"], b["utterance"]) for b in references],
+        cols=_seed_columns(references),
+    )
+
+
 def pairwise(rows: Sequence[dict[str, Any]], against: str | None = None) -> dict[str, Any]:
     """Every other rule against the reference (``against``, default the sweep's first rule),
     per scenario and person and over all scenarios, for each measure the rows have: the
-    paired difference over matched units (same scenario, person, utterance, seed and shared
-    setting), its interval, probability of improvement, sign-test p, Holm-adjusted p across
-    every entry of that measure, and the verdict (lower is better for every measure)."""
+    paired difference over matched units (:func:`matched_units`), its interval, probability
+    of improvement, sign-test p, Holm-adjusted p across every entry of that measure, and the
+    verdict (lower is better for every measure)."""
     ok = _ok(_with_overrides(rows))
     if not ok:
         return {"against": against, "reference": [], "entries": []}
     labels = _order(label(r["method"], r["overrides"]) for r in ok)
     against = against or ok[0]["method"]
     refs = reference_labels(labels, ok, against)
-    shared = _shared_keys(ok)
-
-    def unit(r: dict[str, Any]) -> tuple:
-        setting = "; ".join(item for k, item in _override_items(r["overrides"]) if k in shared)
-        return (*(str(r[k]) for k in UNIT), setting)
-
-    by_label: dict[str, dict[tuple, dict[str, Any]]] = defaultdict(dict)
-    for r in ok:
-        by_label[label(r["method"], r["overrides"])][unit(r)] = r
+    units = matched_units(ok)
     scenarios = _order(r["scenario"] for r in ok)
     humans = _order(r["human"] for r in ok)
-    metrics = [m for m in METRICS if any(_finite(r.get(m)) for r in ok)]
+    scopes = [(s, [s]) for s in scenarios]
+    if len(scenarios) > 1:
+        scopes.append((ALL_SCENARIOS, scenarios))
     entries = []
-    for metric in metrics:
+    for metric in (m for m in METRICS if any(_finite(r.get(m)) for r in ok)):
         family = []
-        for human in humans:
-            scopes = [(s, [s]) for s in scenarios]
-            if len(scenarios) > 1:
-                scopes.append((ALL_SCENARIOS, scenarios))
-            for scope, members in scopes:
-                for ref in refs:
-                    for rule in labels:
-                        if rule in refs:
-                            continue
-                        matched = [
-                            (by_label[rule][u], r)
-                            for u, r in by_label[ref].items()
-                            if u in by_label[rule] and u[0] in members and u[1] == human
-                        ]
-                        result = stats.paired(
-                            [_measure(a, metric) for a, _ in matched],
-                            [_measure(b, metric) for _, b in matched],
-                            lower_is_better=METRICS[metric],
-                        )
-                        if result.n == 0:
-                            continue
-                        family.append(
-                            {
-                                "scope": scope,
-                                "human": human,
-                                "metric": metric,
-                                "rule": rule,
-                                "reference": ref,
-                                **result.as_dict(),
-                            }
-                        )
+        for human, (scope, members), ref, rule in itertools.product(
+            humans, scopes, refs, [x for x in labels if x not in refs]
+        ):
+            result = compare_labels(units, rule, ref, metric, members, human)
+            if result.n:
+                family.append(
+                    {
+                        "scope": scope,
+                        "human": human,
+                        "metric": metric,
+                        "rule": rule,
+                        "reference": ref,
+                        **result.as_dict(),
+                    }
+                )
         for entry, adjusted in zip(family, stats.holm([e["p_value"] for e in family]), strict=True):
             entry["p_adjusted"] = adjusted
         entries += family
     return {
         "against": against,
         "reference": refs,
-        "lower_is_better": {m: METRICS[m] for m in metrics},
+        "lower_is_better": {
+            m: METRICS[m] for m in METRICS if any(e["metric"] == m for e in entries)
+        },
         "units": "matched on scenario, human, utterance, seed and shared setting; "
         "a pair repeating another exactly counts once",
         "correction": "Holm across every entry of a metric",
@@ -543,7 +614,7 @@ def summarise(
         "labels": _order(label(r["method"], r["overrides"]) for r in rows),
         "utterances": _order(r["utterance"] for r in rows),
         "by_scenario": cells,
-        "by_human": by_human(cells),
+        "by_human": by_human(cells, rows),
         "by_utterance": by_utterance(rows),
         "convergence": convergence(rows),
         "best": best,

@@ -8,7 +8,7 @@ from typing import Any
 
 from qlap_cli import humans, plugins
 from qlap_cli.backends import LanguageBackend
-from qlap_cli.boundary import CheckedDomain, plugin_crash
+from qlap_cli.boundary import CheckedDomain, plugin_crash, try_domain
 from qlap_cli.errors import PluginError, QlapError
 from qlap_cli.scenario import Overrides, RuleCatalog, Scenario, load_scenario
 from qlap_cli.updaters import Updater
@@ -72,11 +72,9 @@ def scenario(spec: str | Path, overrides: Overrides = ()) -> Scenario:
 
 
 def rule_catalog() -> RuleCatalog:
-    """The installed rules' names and declared parameters; two rules declaring one parameter
-    differently is an error naming both."""
-    from qlap_cli.scenario import CONTAINERS, LearningParams
-
-    shared = {f for f in LearningParams.__dataclass_fields__ if f not in CONTAINERS}
+    """The installed rules' names and declared parameters. A rule registered lazily (by a
+    ``"module:attr"`` string) whose parameters clash with those before it is left out of the
+    scenario's ``learning:`` block with one warning, like a clash found at registration."""
     params: dict[str, Any] = {}
     owners: dict[str, str] = {}
     registry = plugins.updaters()
@@ -85,20 +83,34 @@ def rule_catalog() -> RuleCatalog:
             rule = registry.load(name)
         except QlapError:
             continue  # a rule that does not load says so when it is used
+        clash = next(
+            (
+                p
+                for p in rule.params
+                if p.name in plugins.RESERVED_PARAMS or params.get(p.name, p) != p
+            ),
+            None,
+        )
+        if clash is not None:
+            _warn_once(
+                f"{plugins.label('register_updaters', name, fallback=name)}: its parameter "
+                f"'{clash.name}' clashes with rule '{owners.get(clash.name, 'qlap')}'s; "
+                "the scenario's learning: block leaves the rule's parameters out"
+            )
+            continue
         for param in rule.params:
-            if param.name in shared or param.name in CONTAINERS:
-                raise PluginError(
-                    f"{plugins.label('register_updaters', name, fallback=name)} declares "
-                    f"parameter '{param.name}', which is a shared learning parameter; rename it"
-                )
-            if param.name in params and params[param.name] != param:
-                raise PluginError(
-                    f"rules '{owners[param.name]}' and '{name}' declare parameter "
-                    f"'{param.name}' differently; declare it the same way or rename one"
-                )
             params.setdefault(param.name, param)
             owners.setdefault(param.name, name)
     return RuleCatalog(names=tuple(registry.names()), params=params, owners=owners)
+
+
+_WARNED: set[str] = set()
+
+
+def _warn_once(message: str) -> None:
+    if message not in _WARNED:
+        _WARNED.add(message)
+        plugins.warn(message)
 
 
 def domain(scn: Scenario) -> CheckedDomain:
@@ -117,6 +129,39 @@ def domain(scn: Scenario) -> CheckedDomain:
     ):
         inner = build(scn)
     return CheckedDomain(inner, scn.feature_names, label)
+
+
+def checked_domain(scn: Scenario) -> CheckedDomain:
+    """:func:`domain`, stepped a few times before any episode (:func:`qlap_cli.boundary.
+    try_domain`): a domain whose numbers would be silently wrong fails here, on one line."""
+    built = domain(scn)
+    try_domain(built, scn)
+    return built
+
+
+def domain_checks() -> list[dict[str, Any]]:
+    """``qlap plugins --check``: every registered domain built from the first registered
+    scenario that uses it and tried (:func:`checked_domain`); ``status`` ``ok``, ``failed``
+    (with the ``error``) or ``unchecked`` (no registered scenario uses it)."""
+    first: dict[str, str] = {}
+    for name in registered_scenarios():
+        try:
+            first.setdefault(scenario(name).domain, name)
+        except QlapError:
+            continue  # qlap scenarios reports a scenario that does not load
+    out = []
+    for name in plugins.domains().names():
+        row: dict[str, Any] = {"domain": name, "scenario": first.get(name)}
+        if name not in first:
+            row.update(status="unchecked", error="no registered scenario uses it")
+        else:
+            try:
+                checked_domain(scenario(first[name]))
+                row.update(status="ok", error="")
+            except QlapError as err:
+                row.update(status="failed", error=str(err))
+        out.append(row)
+    return out
 
 
 def updater(name: str) -> Updater:

@@ -9,7 +9,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.scenario import Scenario
+from qlap_cli.api import Scenario
 from qlap_driving import dynamics, kernel
 from qlap_driving.dynamics import CarState
 from qlap_driving.features import FeatureModel
@@ -66,6 +66,18 @@ class DrivingDomain:
     def control_scale(self) -> np.ndarray:
         """The size of a full control (acceleration, turn rate): the planner's bound."""
         return np.full(2, self.config.planner.control_bound)
+
+    def live_scene(self, scenario: Scenario) -> Any:
+        """``qlap play``'s picture: the road from above (qlap_driving.live)."""
+        from qlap_driving.live import DrivingScene
+
+        return DrivingScene(self, scenario)
+
+    def live_controls(self) -> Any:
+        """``qlap play``'s controls: throttle and steering from the device's axes."""
+        from qlap_driving.live import DrivingControls
+
+        return DrivingControls.for_domain(self)
 
     def layout(self, seed: int) -> Layout:
         """The geometry of an episode with ``seed`` (for drawing, or to inspect the jitter)."""

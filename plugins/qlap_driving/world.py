@@ -15,7 +15,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.fields import ErrorFactory, FieldReader, short
+from qlap_cli.api import ErrorFactory, FieldReader, short
 
 FEATURES = (
     "speed_desirability",

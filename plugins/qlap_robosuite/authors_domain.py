@@ -29,8 +29,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.fields import FieldReader
-from qlap_cli.scenario import Scenario
+from qlap_cli.api import FieldReader, Scenario
 from qlap_robosuite import authors_model as am
 
 EE_VELOCITY = ("observed_zero", "measured")

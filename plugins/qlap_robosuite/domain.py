@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.scenario import Scenario
+from qlap_cli.api import Scenario
 from qlap_robosuite.config import TABLE_TOP, TaskConfig, parse_task
 from qlap_robosuite.env import Kinematics, QlapTwoBlockPickPlace
 from qlap_robosuite.features import FeatureModel, Layout
@@ -97,6 +97,18 @@ class RobosuiteDomain:
     def control_scale(self) -> np.ndarray:
         """The size of a full control (a Cartesian velocity): the transport speed bound."""
         return np.full(3, self.task.transport.speed)
+
+    def live_scene(self, scenario: Scenario) -> Any:
+        """``qlap play``'s picture: robosuite's front camera (qlap_robosuite.live)."""
+        from qlap_robosuite.live import RobosuiteScene
+
+        return RobosuiteScene(self, scenario)
+
+    def live_controls(self) -> Any:
+        """``qlap play``'s controls: the device's axes as an end-effector velocity."""
+        from qlap_robosuite.live import ArmControls
+
+        return ArmControls.for_domain(self)
 
     # --- the simulator ---------------------------------------------------------------------
 

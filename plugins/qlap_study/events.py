@@ -23,7 +23,7 @@ from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
-from qlap_cli.serialize import jsonable
+from qlap_cli.api import jsonable
 
 EVENTS = "events.jsonl"
 ABORTED_PREFIX = "aborted-"

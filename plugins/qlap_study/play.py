@@ -16,9 +16,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli import runner
-from qlap_cli.episode import Moment, Person
-from qlap_cli.errors import QlapError
+from qlap_cli.api import Moment, Person, QlapError, RunResult, Update
 from qlap_study.session import SessionLog, TimedBackend
 
 LIVE_INPUTS = ("keyboard", "joystick", "spacemouse")
@@ -85,7 +83,7 @@ class Watched:
         if self.window is not None:
             self.window.show(moment)
 
-    def updated(self, update: runner.Update) -> None:
+    def updated(self, update: Update) -> None:
         number = update.correction.index + 1
         self.log.paused(number, time.perf_counter() - self._thinking_since)
         self.log.update_in_progress = None
@@ -131,7 +129,7 @@ def play(
     window: Any | None = None,
     progress: Any | None = None,
     resume: Any | None = None,
-) -> runner.RunResult:
+) -> RunResult:
     """Run one episode with ``person`` correcting; ``log`` collects their side of it.
     ``resume`` (:class:`qlap_study.resume.Resume`): replay an aborted attempt up to its last
     completed correction first."""
@@ -145,13 +143,16 @@ def play(
             backend = ReplayedBackend(backend, resume.replies)
     timed = TimedBackend(backend, log) if backend is not None else None
     watched = Watched(person, log, window)
-    return runner.run(
+    from qlap_cli.api import evaluate
+
+    return evaluate(
         scn,
-        domain,
         updater,
         timed,
+        watched,
+        domain=domain,
         seed=seed,
-        person=watched,
+        replay=False,
         progress=progress,
         observe=watched.observe,
         on_update=watched.updated,
@@ -173,7 +174,7 @@ class Options:
 
 def session_folder(out: str | None, scenario: str, method: str) -> Path:
     """``--out`` as a new, writable session folder (default: a timestamped one)."""
-    from qlap_cli import outputs
+    from qlap_cli.api import output_dir
     from qlap_study.session import check_new_folder
 
     if out is None:
@@ -181,7 +182,7 @@ def session_folder(out: str | None, scenario: str, method: str) -> Path:
         out = str(Path("qlap-sessions") / f"{stamp}-{scenario}-{method}")
     path = Path(out)
     check_new_folder(path)
-    return outputs.output_dir(path)
+    return output_dir(path)
 
 
 def run_block(
@@ -206,8 +207,7 @@ def run_block(
     an ``aborted`` event and re-raises ``KeyboardInterrupt``; an earlier unfinished attempt
     in ``out`` is kept as ``aborted-N.events.jsonl``. ``resume`` continues such an attempt
     from its last completed correction (see :mod:`qlap_study.resume`)."""
-    from qlap_cli import assemble
-    from qlap_cli.progress import EpisodeProgress
+    from qlap_cli.api import EpisodeProgress, build_domain
     from qlap_study.events import EVENTS, EventLog, Terminated, keep_aborted
     from qlap_study.session import check_new_folder, provenance, write_session
 
@@ -235,7 +235,7 @@ def run_block(
     try:
         if window is not None:
             window.prepare(scn, label)
-        dom = domain if domain is not None else assemble.domain(scn)
+        dom = domain if domain is not None else build_domain(scn)
         person = _person(spec, scn, dom, log, options, window, speech)
         keep_aborted(out)
         stage = (extra or {}).get("study", {}).get("stage")
@@ -264,7 +264,7 @@ def run_block(
                 "corrections": resume.corrections,
             }
         data = write_session(out, result, log, extra)
-        from qlap_study.study.export import write_beside
+        from qlap_study.corrections import write_beside
 
         write_beside(out, data)
         log.journal.write("finished", None, status=data["status"], nmse=data["nmse"])
@@ -286,13 +286,13 @@ def _person(
     window: Any | None,
     speech: Any | None,
 ) -> Person:
-    from qlap_study.controls import SIZES, control_map, step_seconds
+    from qlap_study.controls import control_map, control_size, step_seconds
 
     if not spec.live:
         from qlap_study.script import ScriptedPerson, read_script
 
         scale = getattr(dom, "control_scale", None)
-        script = read_script(spec.path, scn.episode.steps, SIZES.get(scn.domain), scale)
+        script = read_script(spec.path, scn.episode.steps, control_size(dom), scale)
         log.device = f"script {spec.path}"
         return ScriptedPerson(script, log)
     from qlap_study.devices import open_device
@@ -306,7 +306,7 @@ def _person(
         controls,
         window,
         log,
-        grace_steps=round(options.grace_s / step_seconds(scn.domain, dom)),
+        grace_steps=round(options.grace_s / step_seconds(dom)),
         words_wait_s=options.words_wait_s,
         speech=speech,
     )
@@ -315,7 +315,7 @@ def _person(
 def watch(window: Any, scn: Any, domain: Any, weights: Any, title: str) -> None:
     """Let the person watch the robot drive with ``weights``, no corrections (a study's
     demonstration and learned-behaviour stages); Enter skips to the end."""
-    from qlap_cli.episode import run_episode
+    from qlap_cli.api import run_episode
     from qlap_study.persons import Spectator
 
     def never(correction: Any, theta: np.ndarray) -> np.ndarray:

@@ -17,9 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.backends import LanguageBackend, StageResult
-from qlap_cli.errors import BackendError
-from qlap_cli.interpretation import InterpretationRequest
+from qlap_cli.api import BackendError, InterpretationRequest, LanguageBackend, StageResult
 from qlap_study.session import SessionLog
 
 

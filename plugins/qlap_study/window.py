@@ -18,7 +18,7 @@ from collections import deque
 from collections.abc import Callable
 from typing import Any
 
-from qlap_cli.errors import MissingExtraError, QlapError
+from qlap_cli.api import MissingExtraError, QlapError
 from qlap_study.devices import KEY_DIRECTIONS
 from qlap_study.effects import words_effect
 
@@ -124,8 +124,8 @@ class Window:
         from qlap_study.scenes import scene_for
 
         self._close_scene()
-        self.scene = scene_for(scn.domain, domain, scn)
-        self.dt = step_seconds(scn.domain, domain) or 0.1
+        self.scene = scene_for(domain, scn)
+        self.dt = step_seconds(domain) or 0.1
         self.steps = scn.episode.steps
         self.quit_requested = self.fast_forward = False
         self.held.clear()

@@ -3,9 +3,11 @@
 from __future__ import annotations
 
 import functools
+import inspect
 import math
 import sys
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
 from typing import Annotated, Any, TypeVar
 
 import typer
@@ -34,9 +36,85 @@ def print_warning(message: Any) -> None:
 _CLICK_ERROR = next(c for c in typer.BadParameter.__mro__ if c.__name__ == "ClickException")
 
 
+@dataclass(frozen=True)
+class LazyCommand:
+    """A command imported only when it runs: ``module:function`` and the one paragraph
+    ``qlap --help`` lists it with (tests/test_startup.py keeps it equal to the docstring's)."""
+
+    target: str
+    summary: str
+
+
 class OneLineErrors(TyperGroup):
     """Bad flags (a value out of range, a missing option) end in one ``error:`` line naming the
-    flag and pointing at ``--help``, like every other bad input, instead of a usage box."""
+    flag and pointing at ``--help``, like every other bad input, instead of a usage box.
+
+    Commands load lazily, so ``qlap --help`` imports no numpy, simulator or sweep code:
+    qlap's own from :attr:`lazy` when one is run, plugins' (``register_commands``) when a
+    command that is not qlap's is asked for or the commands are listed.
+    """
+
+    #: qlap's own commands, in ``--help`` order (filled in by :mod:`qlap_cli.cli`).
+    lazy: dict[str, LazyCommand] = {}
+    #: The plugins' commands, by name (set by :mod:`qlap_cli.cli`; it loads the plugins).
+    plugin_commands: Callable[[], dict[str, Any]] | None = None
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        self._listing = False
+        self._with_plugins = False
+        super().__init__(*args, **kwargs)
+
+    @property
+    def commands(self) -> dict[str, Any]:
+        """Every command, loaded (what a walk of the command tree sees, e.g. the docs test);
+        running one command loads only that one."""
+        for name in self.lazy:
+            self.get_command(None, name)
+        self._add_plugin_commands()
+        return self._commands
+
+    @commands.setter
+    def commands(self, value: dict[str, Any]) -> None:
+        self._commands = dict(value)
+
+    def add_command(self, cmd: Any, name: str | None = None) -> None:
+        self._commands[name or cmd.name] = cmd
+
+    def list_commands(self, ctx: Any) -> list[str]:
+        self._add_plugin_commands()
+        return [*self.lazy, *(n for n in self._commands if n not in self.lazy)]
+
+    def get_command(self, ctx: Any, cmd_name: str) -> Any:
+        if cmd_name in self._commands:
+            return self._commands[cmd_name]
+        lazy = self.lazy.get(cmd_name)
+        if lazy is not None:
+            if self._listing:  # the listing needs only the summary
+                return typer.core.TyperCommand(cmd_name, help=lazy.summary)
+            self._commands[cmd_name] = _typer_command(cmd_name, lazy.target)
+            return self._commands[cmd_name]
+        self._add_plugin_commands()
+        return self._commands.get(cmd_name)
+
+    def format_help(self, ctx: Any, formatter: Any) -> None:
+        self._listing = True
+        try:
+            super().format_help(ctx, formatter)
+        finally:
+            self._listing = False
+
+    def _add_plugin_commands(self) -> None:
+        if self._with_plugins or self.plugin_commands is None:
+            return
+        self._with_plugins = True
+        try:
+            found = self.plugin_commands()
+        except QlapError as err:  # only a bad QLAP_LOAD_PLUGINS gets here
+            print_error(err)
+            raise typer.Exit(1) from None
+        for name, command in found.items():
+            if name not in self.lazy:
+                self._commands.setdefault(name, command)
 
     def main(self, args: Sequence[str] | None = None, **kwargs: Any) -> Any:
         standalone = kwargs.pop("standalone_mode", True)
@@ -63,6 +141,22 @@ class OneLineErrors(TyperGroup):
         if standalone:
             sys.exit(code)
         return code
+
+
+def _typer_command(name: str, target: str) -> Any:
+    """The click command typer makes of the function ``target`` (``module:function``)."""
+    import importlib
+
+    from typer.main import get_command_from_info
+    from typer.models import CommandInfo
+
+    module, _, attr = target.partition(":")
+    function = getattr(importlib.import_module(module), attr)
+    return get_command_from_info(
+        CommandInfo(name=name, callback=function),
+        pretty_exceptions_short=app.pretty_exceptions_short,
+        rich_markup_mode=app.rich_markup_mode,
+    )
 
 
 app = typer.Typer(
@@ -136,19 +230,6 @@ def parse_assignments(items: list[str], names: tuple[str, ...], flag: str) -> di
     return out
 
 
-BackendOpt = Annotated[
-    str | None,
-    typer.Option("--backend", "-b", help="Language backend (default: the scenario's llm.backend)."),
-]
-ModelOpt = Annotated[str | None, typer.Option("--model", help="Model name for the backend.")]
-ApiBaseOpt = Annotated[
-    str | None, typer.Option("--api-base", help="OpenAI-compatible server URL for the backend.")
-]
-CacheOpt = Annotated[
-    str | None,
-    typer.Option("--cache", help="Directory of cached model replies (default: user cache dir)."),
-]
-NoCacheOpt = Annotated[bool, typer.Option("--no-cache", help="Neither read nor write the cache.")]
 RegretOpt = Annotated[
     bool,
     typer.Option(
@@ -198,6 +279,21 @@ RetriesOpt = Annotated[
 ]
 
 
+BackendOpt = Annotated[
+    str | None,
+    typer.Option("--backend", "-b", help="Language backend (default: the scenario's llm.backend)."),
+]
+ModelOpt = Annotated[str | None, typer.Option("--model", help="Model name for the backend.")]
+ApiBaseOpt = Annotated[
+    str | None, typer.Option("--api-base", help="OpenAI-compatible server URL for the backend.")
+]
+CacheOpt = Annotated[
+    str | None,
+    typer.Option("--cache", help="Directory of cached model replies (default: user cache dir)."),
+]
+NoCacheOpt = Annotated[bool, typer.Option("--no-cache", help="Neither read nor write the cache.")]
+
+
 def backend_settings(
     model: str | None,
     api_base: str | None,
@@ -222,6 +318,86 @@ def backend_settings(
     if offline:
         settings["offline"] = True
     return settings
+
+
+@dataclass(frozen=True)
+class BackendChoice:
+    """What a command's shared backend flags chose (see :func:`backend_options`)."""
+
+    name: str | None = None
+    model: str | None = None
+    api_base: str | None = None
+    cache: str | None = None
+    no_cache: bool = False
+    offline: bool = False
+    timeout: float | None = None
+    retries: int | None = None
+
+    def settings(self) -> dict[str, Any]:
+        """The backend's settings; unset ones fall back to the scenario or the defaults."""
+        return backend_settings(
+            self.model,
+            self.api_base,
+            self.cache,
+            self.no_cache,
+            self.offline,
+            self.timeout,
+            self.retries,
+        )
+
+    def build(self, scn: Any, default: str | None = None) -> Any:
+        """The language backend chosen, else ``default`` (a session's or a plan's), else the
+        scenario's ``llm.backend``."""
+        from qlap_cli import assemble
+
+        return assemble.backend(scn, self.name or default, **self.settings())
+
+
+#: A command's ``backend`` parameter before :func:`backend_options` fills it in.
+DEFAULT_BACKEND = BackendChoice()
+
+#: The backend flags every command that asks a language model takes, in ``--help`` order.
+_BACKEND_FLAGS: tuple[tuple[str, Any, Any], ...] = (
+    ("backend", BackendOpt, None),
+    ("model", ModelOpt, None),
+    ("api_base", ApiBaseOpt, None),
+    ("cache", CacheOpt, None),
+    ("no_cache", NoCacheOpt, False),
+    ("offline", OfflineOpt, False),
+    ("timeout", TimeoutOpt, None),
+    ("retries", RetriesOpt, None),
+)
+
+
+def backend_options(func: F) -> F:
+    """Give a command the shared backend flags (``--backend``, ``--model``, ``--api-base``,
+    ``--cache``, ``--no-cache``, ``--offline``, ``--timeout``, ``--retries``) in place of its
+    ``backend`` parameter, which receives them as one :class:`BackendChoice`."""
+    signature = inspect.signature(func, eval_str=True)
+    if "backend" not in signature.parameters:
+        raise TypeError(f"{func.__name__}: backend_options needs a parameter named 'backend'")
+    flags = [
+        inspect.Parameter(name, inspect.Parameter.KEYWORD_ONLY, default=default, annotation=kind)
+        for name, kind, default in _BACKEND_FLAGS
+    ]
+    params: list[inspect.Parameter] = []
+    for param in signature.parameters.values():
+        if param.name == "backend":
+            params.extend(flags)
+        elif param.name in dict.fromkeys(n for n, _, _ in _BACKEND_FLAGS):
+            raise TypeError(f"{func.__name__}: '{param.name}' is one of the backend flags")
+        else:
+            params.append(param.replace(kind=inspect.Parameter.KEYWORD_ONLY))
+
+    @functools.wraps(func)
+    def wrapper(**kwargs: Any) -> Any:
+        chosen = {name: kwargs.pop(name, default) for name, _, default in _BACKEND_FLAGS}
+        chosen["name"] = chosen.pop("backend")
+        return func(**kwargs, backend=BackendChoice(**chosen))
+
+    wrapper.__signature__ = signature.replace(parameters=params)  # type: ignore[attr-defined]
+    wrapper.__annotations__ = {p.name: p.annotation for p in params}
+    return wrapper  # type: ignore[return-value]
 
 
 def make_console(stderr: bool = False):

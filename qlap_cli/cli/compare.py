@@ -8,19 +8,13 @@ import typer
 
 from qlap_cli import assemble, humans
 from qlap_cli.cli.common import (
-    ApiBaseOpt,
-    BackendOpt,
-    CacheOpt,
-    ModelOpt,
-    NoCacheOpt,
-    OfflineOpt,
+    DEFAULT_BACKEND,
+    BackendChoice,
     RegretOpt,
     ReplaySeedsOpt,
-    RetriesOpt,
-    TimeoutOpt,
     TuneByOpt,
     TuneOnOpt,
-    backend_settings,
+    backend_options,
     echo_json,
     make_console,
     print_error,
@@ -43,6 +37,7 @@ AgainstOpt = Annotated[
 
 
 @user_errors
+@backend_options
 def compare_command(
     scenarios: Annotated[
         list[str] | None,
@@ -88,14 +83,7 @@ def compare_command(
     force: Annotated[
         bool, typer.Option("--force", help="Rerun every episode, even those already done.")
     ] = False,
-    backend: BackendOpt = None,
-    model: ModelOpt = None,
-    api_base: ApiBaseOpt = None,
-    cache: CacheOpt = None,
-    no_cache: NoCacheOpt = False,
-    offline: OfflineOpt = False,
-    timeout: TimeoutOpt = None,
-    retries: RetriesOpt = None,
+    backend: BackendChoice = DEFAULT_BACKEND,
     workers: Annotated[
         int | None,
         typer.Option(
@@ -220,19 +208,27 @@ def compare_command(
             humans.option(person["name"], scns[0])
         axes.insert(0, people)  # first, so --set human.sigma=... sets the chosen model's
     _check_axes(scns, upds, axes)
+    for scn in scns:
+        # Built and stepped before any episode, so a domain whose numbers would be silently
+        # wrong (a reset that ignores its seed, say) is reported now; the workers check it
+        # too, so its episodes are failed rows and the other scenarios' run.
+        try:
+            assemble.checked_domain(scn)
+        except QlapError as err:
+            print_warning(f"scenario {scn.name}: {err}; its episodes will be failed rows")
     words = plan.read_utterances(utterances)
-    settings = backend_settings(model, api_base, cache, no_cache, offline, timeout, retries)
+    settings = backend.settings()
     network = False
     if any(u.uses_language for u in upds):
         # Built here, before any episode, so a bad setting or an unreachable server is one line.
-        probe = assemble.backend(scns[0], backend, **settings)
+        probe = backend.build(scns[0])
         network = bool(getattr(probe, "network", False))
         if network and max_concurrency is None:
             default = getattr(probe, "default_concurrency", None)
             max_concurrency = default() if callable(default) else 8
     out_dir = outputs.output_dir(out)
     sweep_settings = plan.SweepSettings(
-        backend=backend, backend_settings=settings, regret=regret, replay_seeds=replay_seeds
+        backend=backend.name, backend_settings=settings, regret=regret, replay_seeds=replay_seeds
     )
     jobs = plan.plan(scns, upds, words, seed_values, sweep_settings, axes=axes)
     make_executor = executors.executor_factory(
@@ -289,11 +285,25 @@ def compare_command(
     if as_json:
         echo_json(data)
     if data["degraded"] or data["failed"]:
+        for reason, count in _distinct_errors(outcome.rows):
+            print_warning(f"{count} row{'' if count == 1 else 's'}: {reason}")
         print_error(
             f"{data['degraded']} degraded and {data['failed']} failed of {data['episodes']} "
             f"rows in {out_dir / RESULTS}; rerun the same command to retry them"
         )
         raise typer.Exit(1)
+
+
+def _distinct_errors(rows: list[dict]) -> list[tuple[str, int]]:
+    """Each distinct reason rows failed or fell back, with how many rows give it, most first."""
+    counts: dict[str, int] = {}
+    for row in rows:
+        reasons = [row.get("error") or ""] if row.get("status") == "failed" else []
+        if row.get("status") == "degraded":
+            reasons = str(row.get("fallback_reasons") or "").split(" | ")
+        for reason in dict.fromkeys(r for r in reasons if r):
+            counts[reason] = counts.get(reason, 0) + 1
+    return sorted(counts.items(), key=lambda item: -item[1])
 
 
 @user_errors

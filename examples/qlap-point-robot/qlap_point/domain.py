@@ -13,8 +13,7 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli.errors import QlapError
-from qlap_cli.scenario import Scenario
+from qlap_cli.api import QlapError, Scenario
 from qlap_point import FEATURES
 from qlap_point.model import Layout, Settings, features, in_zone, move, parse_settings, select
 
@@ -98,6 +97,19 @@ class PointDomain:
         from qlap_point.render import draw
 
         draw(self.reset(result.seed).layout, result, Path(path))
+
+    def live_scene(self, scenario: Scenario) -> Any:
+        """``qlap play``'s picture of the field (qlap_point.live)."""
+        from qlap_point.live import PointScene
+
+        return PointScene(self.settings.raw)
+
+    def live_controls(self) -> Any:
+        """``qlap play``'s controls: the arrow keys (or a joystick) as a velocity."""
+        from qlap_point.live import PointControls
+
+        lay = self.settings.raw
+        return PointControls(lay.max_speed, lay.dt)
 
     def _features(self, lay: Layout, x: np.ndarray, y: np.ndarray, vx: np.ndarray) -> np.ndarray:
         return select(features(lay, x, y, vx), FEATURES, self.feature_names)

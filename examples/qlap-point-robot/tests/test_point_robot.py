@@ -8,18 +8,21 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from typer.testing import CliRunner
 
 import qlap_point
-from qlap_cli import assemble
-from qlap_cli.cli import app
-from qlap_cli.errors import ScenarioError
-from qlap_cli.testing import registered
+from qlap_cli.api import (
+    EpisodeSpec,
+    ScenarioError,
+    build_domain,
+    evaluate,
+    invoke,
+    load_scenario,
+    registered,
+)
 from qlap_point.domain import PointState
 from qlap_point.model import features, move, parse_settings
 
 SCENARIO = Path(str(files("qlap_point.scenarios") / "slow-zone.yaml"))
-runner = CliRunner()
 
 
 @pytest.fixture(autouse=True)
@@ -30,7 +33,7 @@ def plugin():
 
 @pytest.fixture
 def domain():
-    return assemble.domain(assemble.scenario("point/slow-zone"))
+    return build_domain(load_scenario("point/slow-zone"))
 
 
 @pytest.fixture
@@ -101,9 +104,7 @@ def test_bad_settings_name_the_field():
 
 def test_one_episode_through_the_command_line(tmp_path):
     png = tmp_path / "episode.png"
-    result = runner.invoke(
-        app, ["run", "point/slow-zone", "--method", "phri", "--json", "--render", str(png)]
-    )
+    result = invoke(["run", "point/slow-zone", "--method", "phri", "--json", "--render", str(png)])
     assert result.exit_code == 0, result.output
     out = json.loads(result.stdout)
     assert out["domain"] == "point" and len(out["corrections"]) == 2
@@ -118,12 +119,31 @@ def test_one_episode_through_the_command_line(tmp_path):
 
 
 def test_an_episode_is_deterministic(domain):
-    from qlap_cli import runner as qlap_runner
-    from qlap_cli.scenario import EpisodeSpec
-
-    scn = assemble.scenario("point/slow-zone")
+    scn = load_scenario("point/slow-zone")
     short = replace(scn, episode=EpisodeSpec(steps=30, windows=((15, 27),)))
-    first = qlap_runner.run(short, domain, assemble.updater("phri"), None)
-    again = qlap_runner.run(short, domain, assemble.updater("phri"), None)
+    first = evaluate(short, "phri", domain=domain, replay=False)
+    again = evaluate(short, "phri", domain=domain, replay=False)
     np.testing.assert_array_equal(first.episode.features, again.episode.features)
     assert first.episode.features.shape == (30, 4)
+
+
+def test_live_play_gets_a_velocity_from_the_arrows_and_a_picture(domain):
+    from qlap_cli.api import Axes
+
+    controls = domain.live_controls()
+    assert (controls.size, controls.dt) == (2, 0.1)
+    world = domain.reset(7)
+    # Forward is up the screen (+y), right is along the path (+x), full deflection top speed 1.
+    np.testing.assert_array_equal(controls.control(Axes(forward=1.0), world), [0.0, 1.0])
+    np.testing.assert_array_equal(controls.control(Axes(right=-0.5), world), [-0.5, 0.0])
+    pygame = pytest.importorskip("pygame")
+    from qlap_point.live import ROBOT, PointScene
+
+    pygame.font.init()
+    surface = pygame.Surface((640, 400))
+    scene = domain.live_scene(load_scenario("point/slow-zone"))
+    assert isinstance(scene, PointScene)
+    scene.paint(surface, world, None)
+    # The robot starts at (0, 0): the centre line, 1 unit in from the field's left end.
+    scale = min((640 - 80) / (8.5 + 1.0 + 1.5), (400 - 80) / (2 * 2.0))
+    assert tuple(surface.get_at((round(40 + 1.0 * scale), 200)))[:3] == ROBOT

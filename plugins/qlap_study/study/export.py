@@ -17,79 +17,24 @@ one session are also written beside it (``corrections.csv`` in each session fold
 from __future__ import annotations
 
 import json
-from collections.abc import Mapping, Sequence
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from qlap_cli import outputs
-from qlap_cli.errors import QlapError
-from qlap_study.effects import effective_delta, words_effect
+from qlap_cli.api import QlapError, atomic_write_text, csv_text, output_dir
+from qlap_study.corrections import CORRECTIONS, correction_rows, same_columns, session_base
 from qlap_study.events import EVENTS, aborted_attempts, read_events
 from qlap_study.session import SESSION, read_session
-from qlap_study.study.protocol import FAMILIARISATION, PARTICIPANT, QUESTIONNAIRE, block_name
+from qlap_study.study.layout import FAMILIARISATION, PARTICIPANT, QUESTIONNAIRE, block_name
 from qlap_study.study.questionnaire import construct_scores, rank_score
 
-ANSWERS, BLOCKS, CORRECTIONS = "answers.csv", "blocks.csv", "corrections.csv"
-
-
-def correction_rows(data: Mapping[str, Any], base: Mapping[str, Any] | None = None) -> list[dict]:
-    """One row per correction of the session ``data`` (``base``: columns every row gets)."""
-    names = list(data["features"])
-    initial = [data["weights_initial"][n] for n in names]
-    weights = [initial, *data["weights_per_update"]]
-    fallbacks = {f["update"]: f for f in data.get("fallbacks", [])}
-    interps = data.get("interpretations") or [None] * len(data["corrections"])
-    rows = []
-    for i, corr in enumerate(data["corrections"]):
-        delta = effective_delta(weights[i], weights[i + 1])
-        dphi = data["dphi_per_update"][i]
-        interp = interps[i] if i < len(interps) else None
-        fallback = fallbacks.get(i + 1)
-        row: dict[str, Any] = {**(base or {}), "correction": i + 1,
-                               "start_step": corr["steps"][0], "end_step": corr["steps"][1],
-                               "words": corr["words"] or ""}  # fmt: skip
-        row["words_effect"] = words_effect(corr["words"], dphi, delta, names, interp, fallback)
-        row["fallback"] = fallback["reason"] if fallback else ""
-        for j, n in enumerate(names):
-            row[f"dphi_{n}"] = dphi[j]
-            row[f"dtheta_{n}"] = float(delta[j])
-            row[f"theta_{n}"] = weights[i + 1][j]
-            for key in ("gate", "confidence", "mu"):
-                value = (interp or {}).get(key, {})
-                row[f"{key}_{n}"] = value.get(n, "") if isinstance(value, Mapping) else ""
-        rows.append(row)
-    return rows
-
-
-def session_base(data: Mapping[str, Any]) -> dict[str, Any]:
-    """The provenance columns of a session's rows."""
-    about = data.get("provenance", {})
-    study = data.get("study", {})
-    return {
-        "participant": study.get("participant", ""),
-        "stage": study.get("stage", ""),
-        "block": study.get("block", ""),
-        "code": study.get("code", ""),
-        "method": data["method"],
-        "scenario": data["scenario"],
-        "qlap_version": about.get("qlap_version", ""),
-        "plan": study.get("plan", ""),
-        "plan_sha256": study.get("plan_sha256", ""),
-        "session_started": about.get("started", ""),
-        "device": about.get("device", ""),
-    }
-
-
-def write_beside(folder: Path, data: Mapping[str, Any]) -> None:
-    """``corrections.csv`` in the session folder."""
-    rows = _same_columns(correction_rows(data, session_base(data)))
-    outputs.atomic_write_text(folder / CORRECTIONS, outputs.csv_text(rows))
+ANSWERS, BLOCKS = "answers.csv", "blocks.csv"
 
 
 def write_answers_beside(folder: Path) -> None:
     """``answers.csv`` beside a participant's ``questionnaire.json``."""
     rows = tables(folder.parent, only=folder.name)[ANSWERS]
-    outputs.atomic_write_text(folder / ANSWERS, outputs.csv_text(_same_columns(rows)))
+    atomic_write_text(folder / ANSWERS, csv_text(same_columns(rows)))
 
 
 def tables(root: Path, only: str | None = None) -> dict[str, list[dict[str, Any]]]:
@@ -194,16 +139,9 @@ def _block_row(
 
 def write(root: Path, dest: Path) -> dict[str, int]:
     """Write the three CSVs into ``dest``; returns the row count of each."""
-    out = outputs.output_dir(dest)
+    out = output_dir(dest)
     counts = {}
     for name, rows in tables(root).items():
-        outputs.atomic_write_text(out / name, outputs.csv_text(_same_columns(rows)))
+        atomic_write_text(out / name, csv_text(same_columns(rows)))
         counts[name] = len(rows)
     return counts
-
-
-def _same_columns(rows: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
-    """Every row with the union of the columns (scenarios differ in their features), in
-    first-seen order; a missing cell is empty."""
-    columns = list(dict.fromkeys(k for r in rows for k in r))
-    return [{c: r.get(c, "") for c in columns} for r in rows]

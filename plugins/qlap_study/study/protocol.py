@@ -26,8 +26,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from qlap_cli import assemble, outputs
-from qlap_cli.errors import QlapError
+from qlap_cli.api import QlapError, build_domain, get_rule, load_scenario, output_dir, write_json
 from qlap_study import play
 from qlap_study.events import EVENTS, EventLog, aborted_attempts, keep_aborted, read_events
 from qlap_study.session import SESSION, read_session
@@ -37,16 +36,9 @@ from qlap_study.study.counterbalance import (
     normalise_participant,
     participant_number,
 )
+from qlap_study.study.layout import FAMILIARISATION, PARTICIPANT, QUESTIONNAIRE, block_name
 from qlap_study.study.plan import StudyPlan, fill_instructions
 from qlap_study.study.questionnaire import Ask, ask_all
-
-PARTICIPANT = "participant.json"
-QUESTIONNAIRE = "questionnaire.json"
-FAMILIARISATION = "familiarisation"
-
-
-def block_name(block: int) -> str:
-    return f"block-{block}"
 
 
 def assignment(plan: StudyPlan, participant: str) -> dict[str, Any]:
@@ -108,7 +100,7 @@ def run_participant(
     input device once before the first screen, so a missing one is reported at once."""
     participant, folder = participant_folder(plan, participant, out_root)
     order = assignment(plan, participant)
-    folder = outputs.output_dir(folder)
+    folder = output_dir(folder)
     saved = folder / PARTICIPANT
     returning = saved.is_file()
     if returning:
@@ -128,7 +120,7 @@ def run_participant(
             "created": iso_now(),
             "input": str(options.input),
         }
-        outputs.write_json(saved, {**order, **about})
+        write_json(saved, {**order, **about})
     scripts = _scripts(options.input, plan)
     if check_device is not None:
         check_device()
@@ -194,9 +186,9 @@ def _run(
             read_session(target)
             say(f"{name}: already done, skipped")
             continue
-        scn = assemble.scenario(scenario)
-        upd = assemble.updater(method)
-        dom = assemble.domain(scn)
+        scn = load_scenario(scenario)
+        upd = get_rule(method)
+        dom = build_domain(scn)
         heading = "Familiarisation" if not block else f"Block {block['block']} of {total}"
         say(f"{heading} · {label} · {scn.title or scn.name}")
         kept = keep_aborted(target) if target.is_dir() else None
@@ -223,7 +215,7 @@ def _run(
                  "stage": name, **block,
                  "aborted_attempts": [p.name for p in aborted_attempts(target)]}  # fmt: skip
         data = play.run_block(
-            scn, upd, backend, block_options, outputs.output_dir(target),
+            scn, upd, backend, block_options, output_dir(target),
             label=label, window=window, domain=dom, extra={"study": study}, resume=resume,
         )  # fmt: skip
         if window is not None:
@@ -260,14 +252,14 @@ def _run(
         qlap_version=_version(),
         finished=journal.write("questionnaire_done", None)["time"],
     )
-    outputs.write_json(answers_path, answers)
+    write_json(answers_path, answers)
     from qlap_study.study import export
 
     export.write_answers_beside(folder)
 
 
 def _version() -> str:
-    from qlap_cli import __version__
+    from qlap_cli.api import __version__
 
     return __version__
 

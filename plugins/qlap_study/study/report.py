@@ -16,11 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from qlap_cli import outputs
-from qlap_cli.errors import QlapError
-from qlap_cli.sweep.summary import mean_sem
+from qlap_cli.api import QlapError, atomic_write_text, csv_text, mean_sem, write_json
 from qlap_study.session import SESSION, read_session
-from qlap_study.study.protocol import PARTICIPANT, QUESTIONNAIRE, block_name
+from qlap_study.study.layout import PARTICIPANT, QUESTIONNAIRE, block_name
 from qlap_study.study.questionnaire import construct_scores, rank_score
 
 SUMMARY = "study_summary.json"
@@ -195,7 +193,7 @@ def print_summary(summary: Mapping[str, Any], console: Any) -> None:
 
 def summary_rows(summary: Mapping[str, Any]) -> list[dict[str, Any]]:
     """``study_summary.csv``: one row per method, mean, SEM and n of every measure."""
-    from qlap_cli import __version__
+    from qlap_cli.api import __version__
 
     rows = []
     n = len(summary["participants"])
@@ -215,8 +213,8 @@ def summary_rows(summary: Mapping[str, Any]) -> list[dict[str, Any]]:
 
 
 def write(summary: Mapping[str, Any], folder: Path) -> None:
-    outputs.write_json(folder / SUMMARY, summary)
-    outputs.atomic_write_text(folder / SUMMARY_CSV, outputs.csv_text(summary_rows(summary)))
+    write_json(folder / SUMMARY, summary)
+    atomic_write_text(folder / SUMMARY_CSV, csv_text(summary_rows(summary)))
     _figure(summary, folder / FIGURE)
 
 

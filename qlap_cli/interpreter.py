@@ -17,7 +17,7 @@ from qlap_cli.interpretation import (
     silence,
     validate_vector,
 )
-from qlap_cli.scenario import FeatureSpec
+from qlap_cli.scenario import FeatureSpec, utterance_problem
 from qlap_cli.updaters import ATTENTION, FULL
 
 
@@ -60,6 +60,9 @@ class Interpreter:
             raise ValueError(f"stages must be {ATTENTION!r} or {FULL!r}")
         if utterance is None or not utterance.strip():
             return silence(len(self.names))
+        # Words from a person model, a transcript or a study window, never checked up front.
+        if (problem := utterance_problem(utterance)) is not None:
+            raise InterpretationError(f"the utterance {problem}; no model was asked")
         request = InterpretationRequest(
             utterance=utterance,
             features=self.features,

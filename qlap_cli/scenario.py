@@ -47,6 +47,21 @@ _POSITIVE_LEARNING = ("alpha", "k", "eps_prior", "eps_var", "reference_eps")
 WEIGHT_KEYS = ("initial", "ground_truth", "demonstrator")
 LLM_KEYS = ("backend", "model", "api_base")
 
+#: The longest utterance qlap interprets, in characters. A spoken or typed correction is a
+#: sentence or two; text far beyond that is a pasted file, and sending it costs the model's
+#: whole context. Longer words are refused before anything runs (docs/reliability.md).
+UTTERANCE_LIMIT = 2_000
+
+
+def utterance_problem(text: str) -> str | None:
+    """Why ``text`` cannot be an utterance (it is too long), or ``None`` when it can."""
+    if len(text) > UTTERANCE_LIMIT:
+        return (
+            f"is {len(text):,} characters long; an utterance may have at most "
+            f"{UTTERANCE_LIMIT:,} (shorten it)"
+        )
+    return None
+
 
 @dataclass(frozen=True)
 class FeatureSpec:
@@ -296,6 +311,12 @@ def parse_scenario(
     utterance = v.string(top.get("utterance", utterances[0] if utterances else ""), "utterance")
     if not utterance.strip():
         raise v.error("utterance", "is missing or empty; give the simulated human's words")
+    for where, text in [
+        ("utterance", utterance),
+        *((f"utterances[{i}]", u) for i, u in enumerate(utterances)),
+    ]:
+        if (problem := utterance_problem(text)) is not None:
+            raise v.error(where, problem)
     simulation = top.get("simulation", {})
     v.mapping(simulation, "simulation")
     example = None

@@ -114,6 +114,17 @@ def text_argument(value: str, flag: str) -> str:
     return value
 
 
+def utterance_argument(value: str, flag: str) -> str:
+    """Words from the command line: UTF-8 (:func:`text_argument`) and within the utterance
+    length limit, or a one-line error."""
+    from qlap_cli.scenario import utterance_problem
+
+    value = text_argument(value, flag)
+    if (problem := utterance_problem(value)) is not None:
+        raise QlapError(f"{flag}: {problem}")
+    return value
+
+
 def parse_assignments(items: list[str], names: tuple[str, ...], flag: str) -> dict[str, float]:
     """``NAME=VALUE`` flags as a mapping, each name a known feature and each value a number."""
     out: dict[str, float] = {}

@@ -22,8 +22,8 @@ from qlap_cli.cli.common import (
     echo_json,
     make_console,
     parse_assignments,
-    text_argument,
     user_errors,
+    utterance_argument,
 )
 from qlap_cli.errors import BackendError, InterpretationError, QlapError
 from qlap_cli.terminal import inert
@@ -103,7 +103,7 @@ def parse_command(
     from qlap_cli.interpreter import Interpreter
 
     if text is not None:
-        text = text_argument(text, "TEXT")
+        text = utterance_argument(text, "TEXT")
     spec = scenario or assemble.default_scenario()
     scn = assemble.scenario(spec)
     names = scn.feature_names

@@ -21,8 +21,8 @@ from qlap_cli.cli.common import (
     backend_settings,
     echo_json,
     make_console,
-    text_argument,
     user_errors,
+    utterance_argument,
 )
 from qlap_cli.errors import QlapError
 from qlap_cli.progress import EpisodeProgress
@@ -95,7 +95,7 @@ def run_command(
     from qlap_cli import humans, outputs, runner
 
     if utterance is not None:
-        utterance = text_argument(utterance, "--utterance")
+        utterance = utterance_argument(utterance, "--utterance")
     if scenario is None:
         scenario = assemble.default_scenario()
         typer.echo(f"no scenario given: running {scenario} (name one to choose another)", err=True)

@@ -23,6 +23,7 @@ import yaml
 
 from qlap_cli.errors import QlapError
 from qlap_cli.fields import load_yaml
+from qlap_cli.scenario import utterance_problem
 
 # The authors' seed derivation (numpy legacy generator seeded 859): --seed-list paper gives
 # their five.
@@ -64,6 +65,9 @@ def read_utterances(spec: str) -> list[str] | None:
         items = [line.strip() for line in text.splitlines() if line.strip()]
     if not items:
         raise QlapError(f"--utterances {spec}: the file lists no utterances")
+    for number, item in enumerate(items, 1):
+        if (problem := utterance_problem(item)) is not None:
+            raise QlapError(f"--utterances {spec}: utterance {number} {problem}")
     return list(dict.fromkeys(items))
 
 

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import csv
 import io
+import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -94,6 +95,9 @@ def read_results(path: Path, *, warn: Callable[[str], None] | None = None) -> li
     """
     if not path.exists():
         return []
+    # A field may be as long as anything qlap writes (an error, a list of fallback reasons);
+    # csv's default cap of 131,072 characters would make qlap's own folder unreadable.
+    csv.field_size_limit(min(sys.maxsize, 2**31 - 1))
     try:
         with path.open(newline="", encoding="utf-8") as handle:
             reader = csv.reader(handle)

@@ -2,6 +2,10 @@
 
 A rerun skips jobs whose rows are ``ok`` with the same fingerprint, so an interrupted sweep
 resumes where it stopped and rows that were ``degraded`` or ``failed`` are run again.
+
+A worker process that dies (``kill -9``, the out-of-memory killer) breaks its pool: the job it
+was running becomes ``failed`` rows naming the signal, the jobs only caught in the break run
+again on a fresh pool, and the sweep goes on to its summary.
 """
 
 from __future__ import annotations
@@ -9,6 +13,7 @@ from __future__ import annotations
 import os
 from collections.abc import Callable
 from concurrent.futures import FIRST_COMPLETED, Executor, Future, wait
+from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass
 from itertools import islice
 from pathlib import Path
@@ -17,7 +22,11 @@ from typing import Any
 from qlap_cli.sweep.plan import Job, SweepSettings
 from qlap_cli.sweep.pool import stop
 from qlap_cli.sweep.results import RESULTS, ResultsWriter, job_keys, read_results, row_key
-from qlap_cli.sweep.worker import run_job
+from qlap_cli.sweep.worker import failed_rows, run_job
+
+#: A job caught this many times in the break of a pool (a worker dying beside it) fails, so a
+#: sweep always ends even if the dead worker's own job cannot be told apart.
+MAX_BREAKS = 3
 
 
 @dataclass
@@ -67,27 +76,60 @@ def sweep(
         executor = make_executor(len(todo))
         writer = ResultsWriter(path, lambda: _ordered(rows, jobs))
         pending: set[Future] = set()
-        by_future: dict[Future, Job] = {}
+        by_future: dict[Future, tuple[Job, Executor]] = {}
+        caught: dict[int, int] = {}  # id(job): how many pool breaks it was caught in
         waiting = iter(todo)
+        left = len(todo)  # jobs without rows yet: the size of a replacement pool
 
-        def submit(count: int) -> None:
-            for job in islice(waiting, count):
-                future = executor.submit(run_job, job, settings)
-                by_future[future] = job
-                pending.add(future)
+        def submit(job: Job) -> None:
+            future = executor.submit(run_job, job, settings)
+            by_future[future] = (job, executor)
+            pending.add(future)
+
+        def record(job: Job, new_rows: list[dict[str, Any]]) -> None:
+            nonlocal left
+            left -= 1
+            rows.update({row_key(r): r for r in new_rows})
+            writer.add(new_rows)
+            if on_done is not None:
+                on_done(job, new_rows)
 
         try:
-            submit(getattr(executor, "max_in_flight", None) or len(todo))
+            for job in islice(waiting, getattr(executor, "max_in_flight", None) or len(todo)):
+                submit(job)
             while pending:
                 finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-                submit(len(finished))
+                deaths: dict[Future, str | None] = {}
+                if any(isinstance(f.exception(), BrokenProcessPool) for f in finished):
+                    # A broken pool fails all its jobs at once: collect them, keep its account
+                    # of which one its dead worker ran, then replace it.
+                    ours = {f for f in pending if by_future[f][1] is executor}
+                    finished |= wait(ours).done
+                    pending -= ours
+                    deaths = {
+                        f: _death_of(executor, f)
+                        for f in finished
+                        if isinstance(f.exception(), BrokenProcessPool)
+                    }
+                    stop(executor)
+                    executor = make_executor(left)
+                retried = 0
                 for future in finished:
-                    job = by_future.pop(future)
-                    new_rows = future.result()
-                    rows.update({row_key(r): r for r in new_rows})
-                    writer.add(new_rows)
-                    if on_done is not None:
-                        on_done(job, new_rows)
+                    job, _ = by_future.pop(future)
+                    if future not in deaths:
+                        record(job, future.result())
+                        continue
+                    reason = deaths[future]
+                    caught[id(job)] = caught.get(id(job), 0) + 1
+                    if reason is None and caught[id(job)] >= MAX_BREAKS:
+                        reason = f"its worker pool broke {MAX_BREAKS} times while it ran"
+                    if reason is None:
+                        submit(job)
+                        retried += 1
+                    else:
+                        record(job, failed_rows(job, f"WorkerDied: {reason}", 0.0))
+                for job in islice(waiting, max(0, len(finished) - retried)):
+                    submit(job)
         except BaseException:
             stop(executor)
             raise
@@ -100,6 +142,13 @@ def sweep(
         ran=len(todo),
         skipped=len(jobs) - len(todo),
     )
+
+
+def _death_of(executor: Executor, future: Future) -> str | None:
+    """Why ``future``'s worker died (:meth:`~qlap_cli.sweep.pool.WorkerPool.death_of`), or
+    ``None`` when its job was only caught in the break and should run again."""
+    death_of = getattr(executor, "death_of", None)
+    return death_of(future) if death_of is not None else None
 
 
 def _ordered(rows: dict[tuple, dict[str, Any]], jobs: list[Job]) -> list[dict[str, Any]]:

@@ -173,6 +173,51 @@ def test_killing_a_sweep_takes_its_workers_with_it(tmp_path, how):
 
 
 @linux
+def test_a_worker_killed_mid_sweep_fails_its_episode_and_the_sweep_finishes(tmp_path):
+    # What the out-of-memory killer does to one worker: its episode becomes failed rows
+    # naming the signal, the other episodes run on a fresh pool, and the summary is written.
+    scenario, out = short_scenario(tmp_path, steps=200), tmp_path / "out"
+    args = ["compare", scenario, "--methods", "masked,quicklap", "--seeds", "3"]
+    args += ["--workers", "2", "--out", out]  # 36 episodes, one row each
+    scratch = tmp_path / "scratch"  # where the pool notes which job each worker started
+    scratch.mkdir()
+    proc = qlap_process(*args, env={**os.environ, "TMPDIR": str(scratch)})
+
+    def busy_worker() -> int | None:
+        started = {int(p.name) for p in scratch.glob("qlap-workers-*/*")}
+        running = started & children(proc.pid)
+        return min(running) if running and (out / "results.csv").exists() else None
+
+    try:
+        assert wait_for(lambda: busy_worker() is not None)
+        os.kill(busy_worker(), signal.SIGKILL)
+        _, stderr = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 1 and "Traceback" not in stderr
+    assert stderr.strip().splitlines()[-1] == (
+        f"error: 0 degraded and 1 failed of 36 rows in {out / 'results.csv'}; rerun the same "
+        "command to retry them"
+    )
+    table = rows(out)
+    failed = [r for r in table if r["status"] == "failed"]
+    assert len(table) == 36 and len(failed) == 1
+    assert {r["error"] for r in failed} == {
+        "WorkerDied: the worker process running it was killed by SIGKILL (sent by kill -9 or "
+        "the out-of-memory killer)"
+    }
+    summary = json.loads((out / "summary.json").read_text())
+    assert (summary["ok"], summary["failed"]) == (35, 1)
+    assert not list(scratch.iterdir())  # the pool's notes are gone with it
+
+    again = qlap(*args)
+    assert again.exit_code == 0, again.output
+    assert "1 episode run, 35 already done" in again.stdout
+    assert {r["status"] for r in rows(out)} == {"ok"}
+
+
+@linux
 @pytest.mark.llm
 def test_ctrl_c_while_a_request_hangs_is_one_line_and_exit_130(tmp_path, words):
     pytest.importorskip("litellm")

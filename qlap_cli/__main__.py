@@ -1,3 +1,3 @@
-from qlap_cli.cli import main
+from qlap_cli.entry import main
 
 main()

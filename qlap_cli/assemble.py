@@ -6,7 +6,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from qlap_cli import humans, plugins
+from qlap_cli import budget, humans, plugins
 from qlap_cli.backends import LanguageBackend
 from qlap_cli.boundary import CheckedDomain, plugin_crash
 from qlap_cli.errors import PluginError, QlapError
@@ -68,6 +68,8 @@ def scenario(spec: str | Path, overrides: Overrides = ()) -> Scenario:
         rules=rule_catalog(),
         overrides=overrides,
     )
+    # Before anything is built: an absurd episode is one line now, not hours or all memory.
+    budget.check_episode_cost(scn, registry.get(scn.domain).meta.get("cost", {}))
     return humans.scenario_human(scn)
 
 

@@ -18,6 +18,9 @@ ErrorFactory = Callable[[str | None, str], Exception]
 
 #: Most values a YAML document may hold once its aliases are expanded (a scenario has hundreds).
 MAX_YAML_VALUES = 1_000_000
+#: The longest YAML text read, in characters: a scenario is a few thousand, and parsing a
+#: million written-out values would take minutes and gigabytes before any check could run.
+MAX_YAML_CHARS = 1_000_000
 
 _short = reprlib.Repr()
 _short.maxlevel, _short.maxlist, _short.maxtuple, _short.maxdict = 3, 6, 6, 6
@@ -66,10 +69,33 @@ class _StrictLoader(yaml.SafeLoader):
                 )
         return super().construct_mapping(node, deep=deep)
 
+    def construct_yaml_int(self, node: yaml.ScalarNode) -> int:
+        # Python refuses to read an integer of more than sys.get_int_max_str_digits() digits
+        # (a ValueError from deep inside the loader).
+        try:
+            return super().construct_yaml_int(node)
+        except ValueError:
+            raise yaml.constructor.ConstructorError(
+                None,
+                None,
+                f"the integer {short(node.value)} has {len(node.value):,} digits, too many to be "
+                "a number qlap can use",
+                node.start_mark,
+            ) from None
+
+
+_StrictLoader.add_constructor("tag:yaml.org,2002:int", _StrictLoader.construct_yaml_int)
+
 
 def load_yaml(text: str) -> Any:
-    """Parse ``text`` as YAML: duplicate keys are a ``yaml.YAMLError``, and so is a document
+    """Parse ``text`` as YAML: duplicate keys are a ``yaml.YAMLError``, and so are an integer
+    too long for Python to read, a text over :data:`MAX_YAML_CHARS` characters and a document
     whose aliases expand to more than :data:`MAX_YAML_VALUES` values (a "billion laughs")."""
+    if len(text) > MAX_YAML_CHARS:
+        raise yaml.YAMLError(
+            f"it is {len(text):,} characters long and qlap reads at most {MAX_YAML_CHARS:,} "
+            "(a scenario is a few thousand: is a long list written out in full?)"
+        )
     data = yaml.load(text, Loader=_StrictLoader)  # noqa: S506 - a SafeLoader subclass
     if _expanded_size(data, {}) > MAX_YAML_VALUES:
         raise yaml.YAMLError(

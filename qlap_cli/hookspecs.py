@@ -16,11 +16,13 @@ hookimpl = HookimplMarker("qlap")
 def register_domains(register):
     """Register simulated domains.
 
-    ``register(name, factory, *, features=(), extra=None, description="")``: ``factory`` is a
-    class with ``from_scenario(scenario)`` or a callable ``factory(scenario) -> Domain``, or a
-    ``"module:attr"`` string imported on first use; ``features`` lists the feature names the
-    domain computes (checked when a scenario loads, without importing the simulator);
-    ``extra`` names the pip extra it needs.
+    ``register(name, factory, *, features=(), extra=None, cost=None, description="")``:
+    ``factory`` is a class with ``from_scenario(scenario)`` or a callable
+    ``factory(scenario) -> Domain``, or a ``"module:attr"`` string imported on first use;
+    ``features`` lists the feature names the domain computes (checked when a scenario loads,
+    without importing the simulator); ``extra`` names the pip extra it needs; ``cost`` maps
+    the scenario fields whose product is one step's planning work to their defaults (e.g.
+    ``{"simulation.planner.horizon": 5}``), for qlap's estimate of an episode's cost.
     """
 
 

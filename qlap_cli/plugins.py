@@ -89,7 +89,7 @@ class Kind:
 
 
 KINDS = (
-    Kind("register_domains", "domain", "domains", ("features", "extra"), _check_factory),
+    Kind("register_domains", "domain", "domains", ("features", "extra", "cost"), _check_factory),
     Kind("register_llm_backends", "language backend", "backends", ("extra",), _check_factory),
     Kind("register_updaters", "updater", "updaters", (), _instance_of(Updater)),
     Kind("register_humans", "human model", "humans", (), _instance_of(HumanModel)),

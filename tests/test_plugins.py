@@ -184,7 +184,7 @@ BROKEN = {
     NameMismatch: "register_updaters: registered updater 'half', but its Updater is named "
     "'half-quicklap'; give register() and Updater() the same name",
     BadKeyword: "register_domains: register() got unknown keyword feature; it takes features, "
-    "extra, description",
+    "extra, cost, description",
     UnknownHook: "it implements register_updater, which is not a qlap hook; the hooks are "
     "register_commands, register_domains, register_humans, register_llm_backends, "
     "register_scenarios, register_updaters",

@@ -13,5 +13,7 @@ def register_domains(register):
         "driving",
         "qlap_driving.domain:DrivingDomain",
         features=FEATURES,
+        # What one step costs, for qlap's estimate of an episode (qlap_cli/budget.py).
+        cost={"simulation.planner.horizon": 5, "simulation.planner.iterations": 10},
         description="lanes, cones, puddles and other cars; the paper's C, CP, CPC-3, CPC-4",
     )

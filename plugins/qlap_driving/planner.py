@@ -20,6 +20,9 @@ from qlap_driving.dynamics import CarState
 from qlap_driving.features import FeatureModel
 from qlap_driving.world import PlannerConfig
 
+#: SGD steps per call of the compiled loop (the default plan takes 10).
+SGD_CHUNK = 10_000
+
 
 @dataclass(frozen=True)
 class Scene:
@@ -92,20 +95,23 @@ class Planner:
         u = np.zeros(n) if start is None else np.array(start, dtype=float)
         bound = cfg.control_bound
         if cfg.optimizer == "sgd":
-            kernel.sgd(
-                u,
-                tuple(map(float, ego)),
-                cars,
-                weights,
-                self.dt,
-                self.friction,
-                self.times,
-                float(self.reach(ego.v)),
-                cfg.iterations,
-                cfg.learning_rate,
-                bound,
-                self.model.tables,
-            )
+            # In chunks: compiled code never sees Ctrl-C, so a long plan returns to Python
+            # (which raises KeyboardInterrupt) every SGD_CHUNK steps; each step only reads u.
+            for done in range(0, cfg.iterations, SGD_CHUNK):
+                kernel.sgd(
+                    u,
+                    tuple(map(float, ego)),
+                    cars,
+                    weights,
+                    self.dt,
+                    self.friction,
+                    self.times,
+                    float(self.reach(ego.v)),
+                    min(SGD_CHUNK, cfg.iterations - done),
+                    cfg.learning_rate,
+                    bound,
+                    self.model.tables,
+                )
             return u.reshape(self.horizon, 2)
 
         # Imported here: scipy.optimize costs ~0.6 s to import and the default SGD never needs it.

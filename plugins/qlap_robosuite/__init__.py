@@ -16,6 +16,8 @@ def register_domains(register):
         "robosuite",
         "qlap_robosuite.domain:RobosuiteDomain",
         features=FEATURES,
+        # What one step costs, for qlap's estimate of an episode (qlap_cli/budget.py).
+        cost={"simulation.mpc.horizon": 10, "simulation.mpc.iterations": 30},
         extra="robot",
         description="Panda pick-and-place past a green block and keep-out Zone C (robosuite)",
     )

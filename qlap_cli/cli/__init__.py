@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import gc
 import os
+import signal
 import sys
 
 import typer
@@ -15,6 +16,7 @@ import typer
 from qlap_cli import plugins
 from qlap_cli.cli import compare, listing, parse, run
 from qlap_cli.cli.common import app
+from qlap_cli.entry import interrupt_once
 from qlap_cli.errors import QlapError
 from qlap_cli.keys import keys_app
 
@@ -39,8 +41,12 @@ def main() -> None:
     # ran 4-15x slower waiting on it. Libraries loaded from here on (scipy's BLAS) and the
     # processes started for a sweep read this; an explicit setting wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    signal.signal(signal.SIGINT, interrupt_once)
     try:
         app(prog_name="qlap")
+    except KeyboardInterrupt:  # before a command began (typer building its options)
+        typer.echo("interrupted", err=True)
+        sys.exit(130)
     finally:
         # litellm's object graph takes seconds to garbage-collect at interpreter exit (even
         # after Ctrl-C); frozen objects are skipped, and the process is ending anyway.

@@ -22,7 +22,7 @@ import numpy as np
 import yaml
 
 from qlap_cli.errors import QlapError
-from qlap_cli.fields import load_yaml
+from qlap_cli.fields import load_yaml, short
 from qlap_cli.scenario import utterance_problem
 
 # The authors' seed derivation (numpy legacy generator seeded 859): --seed-list paper gives
@@ -107,10 +107,13 @@ def parse_axis(text: str, flag: str = "--set", methods: frozenset[str] | None = 
     if not sep or not key or not values_text.strip():
         raise QlapError(f"{flag} {text!r}: expected KEY=V1,V2,..., e.g. {example}")
     try:
-        values = yaml.safe_load(f"[{values_text}]")
-    except yaml.YAMLError:
+        values = load_yaml(f"[{values_text}]")
+    except yaml.YAMLError as err:
+        problem = getattr(err, "problem", None)
+        if problem is not None and "digits" in problem:  # an integer Python will not read
+            raise QlapError(f"{flag} {short(text)}: {problem}") from None
         raise QlapError(
-            f"{flag} {text!r}: the values are not a comma-separated list; quote text that "
+            f"{flag} {short(text)}: the values are not a comma-separated list; quote text that "
             "contains commas"
         ) from None
     unique = {label_value(v): v for v in values}

@@ -139,7 +139,9 @@ def render(domain: Any, result: Any, path: Path) -> None:
     if draw is None:
         kind = type(getattr(domain, "inner", domain)).__name__
         raise QlapError(f"--render: the {kind} domain cannot draw pictures")
-    draw(result, path)
+    from qlap_cli.outputs import atomic_write_with
+
+    atomic_write_with(path, lambda tmp: draw(result, tmp))
 
 
 def method_list(text: str, flag: str = "--methods") -> list[Updater]:

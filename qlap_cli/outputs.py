@@ -5,6 +5,7 @@ written escaped) and no known key reaches a file."""
 from __future__ import annotations
 
 import csv
+import errno
 import io
 import json
 import os
@@ -26,8 +27,11 @@ def atomic_write_text(path: Path, text: str) -> None:
     from qlap_cli import keys
 
     text = keys.scrub(text)
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.", suffix=".tmp")
+    except OSError as err:
+        raise write_error(path, err) from None
     try:
         # mkstemp makes the file private; results are ordinary files, so honour the umask.
         os.chmod(tmp, 0o666 & ~_umask())
@@ -36,8 +40,37 @@ def atomic_write_text(path: Path, text: str) -> None:
             handle.flush()
             os.fsync(handle.fileno())
         os.replace(tmp, path)
+    except OSError as err:
+        Path(tmp).unlink(missing_ok=True)
+        raise write_error(path, err) from None
     except BaseException:
         Path(tmp).unlink(missing_ok=True)
+        raise
+
+
+def write_error(path: Path, err: OSError) -> QlapError:
+    """One line for a file qlap could not write: the path, the reason, the fix (the old file,
+    if any, is left as it was)."""
+    full = err.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG)
+    fix = "free some disk space" if full else "choose a folder you can write to"
+    return QlapError(
+        f"{path}: cannot write it ({err.strerror or type(err).__name__}); {fix} and rerun"
+    )
+
+
+def atomic_write_with(path: Path, write: Any) -> None:
+    """``write(tmp)`` to a hidden file beside ``path`` (same suffix, so a format chosen by
+    name is kept), then renamed over it: a picture is whole or absent, and a failure to write
+    it is :func:`write_error`'s one line."""
+    tmp = path.with_name(f".{path.stem}.tmp{path.suffix}")
+    try:
+        write(tmp)
+        os.replace(tmp, path)
+    except OSError as err:
+        tmp.unlink(missing_ok=True)
+        raise write_error(path, err) from None
+    except BaseException:
+        tmp.unlink(missing_ok=True)
         raise
 
 
@@ -75,6 +108,20 @@ def output_dir(path: str | Path, flag: str = "--out") -> Path:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as err:
         raise QlapError(f"{flag} {out}: cannot create the directory ({err.strerror})") from None
-    if not os.access(out, os.W_OK):
+    if not writable(out):
         raise QlapError(f"{flag} {out}: is not writable; choose another directory")
     return out
+
+
+def writable(directory: Path) -> bool:
+    """Whether a file can be created in ``directory`` (tried, not only asked: permissions say
+    yes to root on a read-only file system's folder and on a folder root may not write)."""
+    if not os.access(directory, os.W_OK):
+        return False
+    try:
+        fd, probe = tempfile.mkstemp(dir=directory, prefix=".qlap-probe-")
+    except OSError:
+        return False
+    os.close(fd)
+    os.unlink(probe)
+    return True

@@ -25,6 +25,7 @@ import random
 import re
 import threading
 import time
+import urllib.parse
 import warnings
 from collections.abc import Callable, Mapping
 from contextvars import ContextVar
@@ -112,12 +113,34 @@ def _env_number(name: str, default: float, *, integer: bool = False, most: float
 
 
 def _check_api_base(api_base: str | None) -> str | None:
-    if api_base is not None and not re.match(r"^https?://[^\s/]+", api_base):
+    if api_base is None:
+        return None
+    problem = None if re.match(r"^https?://[^\s/]+", api_base) else "must be an http(s) URL"
+    if problem is None:
+        try:  # the parts the HTTP client will need: a bad port is otherwise its traceback
+            parts = urllib.parse.urlsplit(api_base)
+            parts.port  # noqa: B018 - parsing it raises ValueError for a bad port
+            api_base.encode("ascii")
+        except ValueError as err:
+            problem = f"is not a valid URL ({err})"
+        except UnicodeEncodeError:
+            problem = "is not a valid URL (it holds non-ASCII characters; encode the host)"
+    if problem is not None:
         raise QlapError(
-            f"--api-base {api_base}: must be an http(s) URL such as {OLLAMA_API_BASE} "
+            f"--api-base {redact_url(api_base)}: {problem}; give one such as {OLLAMA_API_BASE} "
             f"(also settable as llm.api_base in the scenario)"
         )
-    return api_base.rstrip("/") if api_base else None
+    return api_base.rstrip("/")
+
+
+def _check_header_value(value: str, name: str) -> str:
+    """``value`` as HTTP sends it (ASCII), or a one-line error naming where it came from."""
+    if not value.isascii() or any(c in value for c in "\r\n"):
+        raise QlapError(
+            f"{name}: holds characters an HTTP header cannot carry (non-ASCII or a line break); "
+            "check the key was copied whole and nothing else with it"
+        )
+    return value
 
 
 def redact_url(url: str | None) -> str | None:
@@ -593,6 +616,8 @@ class OpenAIBackend(LiteLLMBackend):
         api_base = _check_api_base(api_base)
         self.provider = _provider(model)
         api_key = keys.resolve_key(self.provider, _key_env_vars(self.provider))
+        if api_key is not None:
+            _check_header_value(api_key, f"the API key for {self.provider}")
         if api_key is None and not offline:
             env = _litellm(self.name).validate_environment(model=model)
             # Providers with credentials other than one key (AWS, Vertex) pass this check.
@@ -714,7 +739,9 @@ class LocalBackend(LiteLLMBackend):
         super().__init__(
             model=model if model.startswith("openai/") else f"openai/{model}",
             api_base=api_base,
-            api_key=os.environ.get("QLAP_LOCAL_API_KEY") or "no-key-needed",
+            api_key=_check_header_value(
+                os.environ.get("QLAP_LOCAL_API_KEY") or "no-key-needed", "QLAP_LOCAL_API_KEY"
+            ),
             offline=offline,
             **transport,
         )

@@ -171,6 +171,14 @@ def _render_path(render: str):
         raise QlapError(f"--render {render}: the picture must end in .png or .gif")
     if path.parent and not path.parent.exists():
         raise QlapError(f"--render {render}: the folder {path.parent} does not exist")
+    from qlap_cli.outputs import writable
+
+    # Asked now, not after the whole episode has run.
+    if not writable(path.parent):
+        raise QlapError(
+            f"--render {render}: cannot write in the folder {path.parent}; choose one you can "
+            "write to"
+        )
     return path
 
 

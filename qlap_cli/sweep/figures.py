@@ -211,8 +211,10 @@ def _save(fig, path: Path, plt, note: str = "") -> Path:
     fig.tight_layout(rect=(0, 0.04, 1, 1) if note else None)
     if note:
         fig.text(0.01, 0.005, note, fontsize=7, color="#a05000", ha="left", va="bottom")
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    tmp.replace(path)
+    from qlap_cli.outputs import atomic_write_with
+
+    try:
+        atomic_write_with(path, lambda tmp: fig.savefig(tmp, dpi=120))
+    finally:
+        plt.close(fig)
     return path

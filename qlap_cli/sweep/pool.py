@@ -23,6 +23,7 @@ import threading
 import time
 from collections.abc import Callable
 from concurrent.futures import Executor, Future, ProcessPoolExecutor
+from concurrent.futures import process as futures_process
 from itertools import count
 from pathlib import Path
 from typing import Any
@@ -113,4 +114,10 @@ def stop(executor: Executor) -> None:
     for process in list(processes.values()):
         if process.is_alive():
             process.kill()
+    manager = getattr(executor, "_executor_manager_thread", None)
     executor.shutdown(wait=False, cancel_futures=True)
+    if manager is not None:
+        # Its workers are dead, so it ends at once. The interpreter's exit hook would still
+        # wake it through a pipe its end has closed, printing "Bad file descriptor" at exit.
+        manager.join(timeout=5)
+        futures_process._threads_wakeups.pop(manager, None)

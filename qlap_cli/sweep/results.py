@@ -9,8 +9,10 @@ episode runs again instead of turning into a junk row.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
+import os
 import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
@@ -182,8 +184,20 @@ class ResultsWriter:
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
         writer.writerows([row.get(c, "") for c in self._columns] for row in rows)
-        with self.path.open("a", encoding="utf-8", errors="backslashreplace", newline="") as out:
-            out.write(keys.scrub(buffer.getvalue()))
+        from qlap_cli.outputs import write_error
+
+        size = self.path.stat().st_size
+        try:
+            with self.path.open(
+                "a", encoding="utf-8", errors="backslashreplace", newline=""
+            ) as out:
+                out.write(keys.scrub(buffer.getvalue()))
+                out.flush()
+        except OSError as err:
+            # A full disk may take part of a row: cut the file back to its last whole row.
+            with contextlib.suppress(OSError):
+                os.truncate(self.path, size)
+            raise write_error(self.path, err) from None
         self._appended = True
 
     def close(self) -> None:

@@ -6,6 +6,7 @@ import json
 import os
 import signal
 import sys
+import time
 
 import pytest
 from fake_openai import FakeOpenAI, Fault
@@ -215,6 +216,33 @@ def test_a_worker_killed_mid_sweep_fails_its_episode_and_the_sweep_finishes(tmp_
     assert again.exit_code == 0, again.output
     assert "1 episode run, 35 already done" in again.stdout
     assert {r["status"] for r in rows(out)} == {"ok"}
+
+
+@linux
+@pytest.mark.parametrize("when", ["starting", "sweeping"])
+def test_a_burst_of_ctrl_c_is_one_line_and_exit_130(tmp_path, when):
+    # Ten Ctrl-Cs a millisecond apart: the first ends the sweep, the rest must not strike
+    # inside its cleanup (the reviewer saw "RuntimeError: release unlocked lock", rc 1).
+    scenario, out = short_scenario(tmp_path, steps=200), tmp_path / "out"
+    proc = qlap_process(
+        "compare", scenario, "--methods", "phri,masked", "--seeds", "3", "--workers", "2",
+        "--out", out,
+    )  # fmt: skip
+    try:
+        if when == "sweeping":
+            assert wait_for(lambda: (out / "results.csv").exists())
+        else:
+            time.sleep(0.5)  # still importing
+        for _ in range(10):
+            os.killpg(proc.pid, signal.SIGINT)
+            time.sleep(0.001)
+        _, stderr = proc.communicate(timeout=30)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+    assert proc.returncode == 130, stderr
+    assert "Traceback" not in stderr and len(stderr.strip().splitlines()) == 1, stderr
+    assert stderr.startswith("interrupted")
 
 
 @linux

@@ -18,6 +18,7 @@ from typing import Any
 from qlap_cli import prompts
 from qlap_cli.backends import LanguageBackend, StageResult
 from qlap_cli.errors import BackendError, InterpretationError
+from qlap_cli.fields import short
 from qlap_cli.interpretation import MU_LIMIT, InterpretationRequest, validate_vector
 
 # Every pattern here runs in linear time: no nested or overlapping repetition.
@@ -66,10 +67,16 @@ def parse_reply(text: str) -> tuple[dict[str, Any], list[str]]:
         body = _PLUS.sub("", body)
         repairs.append("leading +")
     try:
-        value = json.loads(body)
+        value = json.loads(body, object_pairs_hook=_unique_keys)
+    except _DuplicateKey as err:
+        raise InterpretationError(str(err)) from None
     except json.JSONDecodeError as err:
         try:
-            value = ast.literal_eval(body)
+            tree = ast.parse(body, mode="eval")
+            _check_literal_keys(tree)
+            value = ast.literal_eval(tree)
+        except _DuplicateKey as dup:
+            raise InterpretationError(str(dup)) from None
         except (ValueError, TypeError, SyntaxError, MemoryError, RecursionError):
             raise InterpretationError(f"the reply is not valid JSON ({err.msg})") from None
         repairs.append("single quotes")
@@ -78,6 +85,38 @@ def parse_reply(text: str) -> tuple[dict[str, Any], list[str]]:
     if not isinstance(value, dict):
         raise InterpretationError("the reply must be one JSON object")
     return value, repairs
+
+
+class _DuplicateKey(ValueError):
+    """A key given twice in one object: JSON keeps the last silently, so the reply would mean
+    whichever value came second."""
+
+    def __init__(self, key: Any) -> None:
+        super().__init__(
+            f"the reply gives the key {short(str(key))} twice in one object, so it could "
+            "mean either value; give each key once"
+        )
+
+
+def _unique_keys(pairs: list[tuple[str, Any]]) -> dict[str, Any]:
+    out: dict[str, Any] = {}
+    for key, value in pairs:
+        if key in out:
+            raise _DuplicateKey(key)
+        out[key] = value
+    return out
+
+
+def _check_literal_keys(tree: ast.AST) -> None:
+    """:class:`_DuplicateKey` for a Python-literal reply (single quotes) with a key twice."""
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Dict):
+            seen = set()
+            for key in node.keys:
+                if isinstance(key, ast.Constant):
+                    if key.value in seen:
+                        raise _DuplicateKey(key.value)
+                    seen.add(key.value)
 
 
 def _depth(text: str) -> int:

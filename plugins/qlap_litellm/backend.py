@@ -477,6 +477,15 @@ class LiteLLMBackend(ChatBackend):
             return f"{head} {where} sent a reply over {transport_limit()} bytes; not read"
         if failure == "encoding":
             return f"{head} {where} sent a reply qlap cannot decode ({detail})"
+        if failure == "not-chat":
+            what = self.scrub(str(_named(err, "NotAChatCompletion")))
+            return (
+                f"{head} {where} answered {what}, not a chat completion; check that --api-base "
+                "is an OpenAI-compatible server's /v1"
+            )
+        if failure == "redirect":
+            moved = self.scrub(str(_named(err, "CrossHostRedirect")))
+            return f"{head} {where}: {moved}; set --api-base to that server if you mean to use it"
         status = f"HTTP {code}" if code else type(err).__name__
         return f"{head} {where} failed ({status}) {tries}: {detail}"
 
@@ -522,6 +531,11 @@ def _root(err: BaseException) -> BaseException:
     return _chain(err)[-1]
 
 
+def _named(err: BaseException, name: str) -> BaseException:
+    """The exception of class ``name`` that ``err`` wraps (one of transport.py's)."""
+    return next(e for e in _chain(err) if type(e).__name__ == name)
+
+
 def _failure(err: Exception) -> str:
     """What kind of failure ``err`` is: oversized, encoding, key, model, timeout, connection,
     rate, server, other."""
@@ -529,6 +543,10 @@ def _failure(err: Exception) -> str:
     code = getattr(err, "status_code", None)
     if "ReplyTooLarge" in kinds:
         return "oversized"
+    if "CrossHostRedirect" in kinds:
+        return "redirect"
+    if "NotAChatCompletion" in kinds:
+        return "not-chat"
     if kinds & {"UnsupportedEncoding", "DecodingError"}:
         return "encoding"
     if kinds & {"AuthenticationError", "PermissionDeniedError"} or code in (401, 403):
@@ -575,6 +593,8 @@ def _label(err: Exception) -> str:
         "connection": "cannot connect",
         "oversized": "reply too large",
         "encoding": "undecodable reply",
+        "redirect": "redirected to another host",
+        "not-chat": "not a chat completion",
     }
     return words.get(failure) or (f"HTTP {code}" if code else type(err).__name__)
 
@@ -843,6 +863,11 @@ class LocalBackend(LiteLLMBackend):
             raise QlapError(
                 f"{self.name} backend: {where} did not answer GET {path} within "
                 f"{self.timeout:g} s; is the server stuck? raise --timeout or check --api-base"
+            ) from None
+        except transport.CrossHostRedirect as err:
+            raise QlapError(
+                f"{self.name} backend: {where}: GET {path}: {self.scrub(str(err))}; set "
+                "--api-base to that server if you mean to use it"
             ) from None
         except httpx.HTTPError as err:
             detail = self.scrub(" ".join(str(_root(err)).split()))[:120] or type(err).__name__

@@ -43,6 +43,62 @@ class UnsupportedEncoding(httpx.TransportError):
     """The server compressed its reply in a way qlap does not decode under a limit."""
 
 
+class CrossHostRedirect(httpx.TransportError):
+    """The server redirected the request to another scheme, host or port: its answer would
+    be credited to the configured server, so qlap does not follow it."""
+
+
+class NotAChatCompletion(httpx.TransportError):
+    """A 200 reply to a chat request that is not a chat completion (an empty body, a web
+    page, an event stream, bytes that are not UTF-8, content that is not text)."""
+
+
+def chat_problem(body: bytes) -> str | None:
+    """What ``body`` (a 200 reply to ``POST …/chat/completions``) is, if not a completion."""
+    import json
+
+    if not body.strip():
+        return "an empty body"
+    try:
+        text = body.decode("utf-8")
+    except UnicodeDecodeError as err:
+        return f"bytes that are not UTF-8 (0x{body[err.start]:02x} at offset {err.start})"
+    head = text.lstrip()[:200].lower()
+    if head.startswith(("<!doctype", "<html", "<")):
+        return "an HTML page"
+    if head.startswith(("data:", "event:", ":")):
+        return "a server-sent event stream (qlap asked for one reply)"
+    try:
+        data = json.loads(text)
+    except ValueError:
+        return "text that is not JSON"
+    choices = data.get("choices") if isinstance(data, dict) else None
+    if not isinstance(choices, list) or not choices or not isinstance(choices[0], dict):
+        return "JSON without a 'choices' list"
+    message = choices[0].get("message")
+    content = message.get("content") if isinstance(message, dict) else None
+    if content is not None and not isinstance(content, str):
+        kind = "a number" if isinstance(content, int | float) else type(content).__name__
+        return f"{kind} as the message content, not text"
+    return None
+
+
+def _same_host_redirects_only(response: httpx.Response) -> None:
+    """httpx's response hook (it runs before a redirect is followed): a redirect elsewhere
+    than the request's own scheme, host and port is :class:`CrossHostRedirect`."""
+    if not response.has_redirect_location:
+        return
+    here = response.request.url
+    there = here.join(response.headers["location"])
+    if (there.scheme, there.host, there.port) != (here.scheme, here.host, here.port):
+        where = there.copy_with(username=None, password=None, query=None)
+        raise CrossHostRedirect(
+            f"the server redirected the request (HTTP {response.status_code}) to {where}, "
+            "another host, which qlap does not follow",
+            request=response.request,
+        )
+
+
 @contextmanager
 def deadline(seconds: float) -> Iterator[None]:
     """The request sent from this thread inside the block ends within ``seconds`` of its
@@ -170,11 +226,29 @@ class GuardedTransport(httpx.BaseTransport):
             for k, v in response.headers.raw
             if k.lower() not in (b"content-encoding", b"content-length")
         ]
+        stream = _BoundedBody(response.stream, _ENCODINGS[encoding])
+        if not (
+            request.method == "POST"
+            and request.url.path.endswith("/chat/completions")
+            and response.status_code == 200
+        ):
+            return httpx.Response(
+                status_code=response.status_code,
+                headers=headers,
+                stream=stream,
+                extensions=response.extensions,
+            )
+        # A chat reply is read whole here (it is bounded) and must be a chat completion: what
+        # else a server may send with 200 is named, not reported by the SDK as a server error.
+        try:
+            body = b"".join(stream)
+        finally:
+            stream.close()
+        problem = chat_problem(body)
+        if problem is not None:
+            raise NotAChatCompletion(f"HTTP 200 with {problem}", request=request)
         return httpx.Response(
-            status_code=response.status_code,
-            headers=headers,
-            stream=_BoundedBody(response.stream, _ENCODINGS[encoding]),
-            extensions=response.extensions,
+            status_code=200, headers=headers, content=body, extensions=response.extensions
         )
 
     def close(self) -> None:
@@ -205,7 +279,10 @@ def http_client() -> httpx.Client:
                 for pattern, proxy in _proxies().items()
             }
             client = httpx.Client(
-                transport=GuardedTransport(), mounts=mounts, follow_redirects=True
+                transport=GuardedTransport(),
+                mounts=mounts,
+                follow_redirects=True,  # on the same host only: see _same_host_redirects_only
+                event_hooks={"response": [_same_host_redirects_only]},
             )
             _clients.clear()  # a parent's client is not ours to use or close
             _clients[pid] = client

@@ -3,9 +3,11 @@ a malformed --api-base or a key HTTP cannot carry is one line before anything is
 reply with a key given twice is invalid (retried, then the fallback); a redirect to another
 host is refused and named; a 200 that is not a chat completion is reported as what it is."""
 
+import json
+
 import pytest
-from fake_openai import FakeOpenAI
-from faultkit import GOOD, local, qlap
+from fake_openai import FakeOpenAI, Fault, content
+from faultkit import GOOD, local, qlap, short_scenario
 
 from qlap_cli.testing import one_line_error
 
@@ -17,6 +19,7 @@ pytestmark = pytest.mark.llm
 def _fast(monkeypatch):
     monkeypatch.setenv("QLAP_LLM_TIMEOUT", "0.5")
     monkeypatch.setenv("QLAP_LLM_RETRIES", "1")
+    monkeypatch.setenv("QLAP_LLM_BREAKER", "1000")  # every case reaches its own server
 
 
 @pytest.fixture
@@ -46,3 +49,67 @@ def test_a_local_key_http_cannot_carry_is_one_line_before_anything_is_sent(serve
     line = one_line_error(parse(server.url))
     assert line.startswith("error: QLAP_LOCAL_API_KEY: holds characters an HTTP header cannot")
     assert server.count("/v1/models") == 0 and server.count() == 0
+
+
+def test_a_reply_with_a_key_given_twice_is_invalid_then_the_fallback(server, tmp_path):
+    # JSON keeps the last of two keys silently: the reviewer's NMSE 0.155 instead of 0.294.
+    twice = '{"gate": [0, 0, 0, 1], "gate": [1, 1, 1, 1]}'
+    server.always = content(twice)
+    line = one_line_error(parse(server.url, "--no-cache"))
+    assert "the reply gives the key 'gate' twice in one object, so it could mean either" in line
+    assert server.count() == 2  # asked again once, with the reason
+
+    result = qlap(
+        "run", short_scenario(tmp_path), "-m", "quicklap", *local(server.url), "--no-cache",
+        "--allow-fallback", "--json",
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    data = json.loads(result.stdout)
+    assert data["status"] == "degraded" and len(data["fallbacks"]) == 2
+    assert all("gives the key 'gate' twice" in f["reason"] for f in data["fallbacks"])
+
+
+def test_a_redirect_to_another_host_is_refused_and_named(server):
+    with FakeOpenAI(gate=[1, 1, 1, 1], mu=[9, 9, 9, 9], confidence=[1, 1, 1, 1]) as elsewhere:
+        target = f"{elsewhere.url}/chat/completions"
+        for code in (307, 308):
+            server.always = Fault(status=code, headers=(("Location", target),))
+            line = one_line_error(parse(server.url, "--no-cache"))
+            assert line == (
+                f"error: local backend: {server.url}: the server redirected the request (HTTP "
+                f"{code}) to {target}, another host, which qlap does not follow; set --api-base "
+                "to that server if you mean to use it"
+            )
+        assert elsewhere.count() == 0  # its answer never reached an interpretation
+
+
+def test_a_redirect_on_the_same_server_is_followed(server):
+    server.push(Fault(status=307, headers=(("Location", f"{server.url}/chat/completions?x=1"),)))
+    result = parse(server.url, "--no-cache")
+    assert result.exit_code == 0, result.output
+    assert server.count() == 3  # the redirect, then both stages
+
+
+COMPLETION_OF_5 = json.dumps(
+    {"choices": [{"index": 0, "message": {"role": "assistant", "content": 5}}]}
+).encode()
+
+
+@pytest.mark.parametrize(
+    ("body", "what"),
+    [
+        (b"", "an empty body"),
+        (b"<html><body>Welcome to nginx</body></html>", "an HTML page"),
+        (b'data: {"choices": []}\n\ndata: [DONE]\n\n', "a server-sent event stream"),
+        (b'\xff\xfe{"a": 1}', "bytes that are not UTF-8 (0xff at offset 0)"),
+        (COMPLETION_OF_5, "a number as the message content, not text"),
+        (b'{"hello": "world"}', "JSON without a 'choices' list"),
+    ],
+    ids=["empty", "html", "sse", "bad-utf8", "number", "not-chat-json"],
+)
+def test_a_200_that_is_not_a_chat_completion_is_named_and_not_retried(server, body, what):
+    server.always = Fault(body=body)
+    line = one_line_error(parse(server.url, "--no-cache"))
+    assert line.startswith(f"error: local backend: {server.url} answered HTTP 200 with {what}")
+    assert "not a chat completion" in line and "HTTP 500" not in line
+    assert server.count() == 1

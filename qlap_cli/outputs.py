@@ -89,13 +89,33 @@ def write_json(path: Path, data: Any) -> None:
     atomic_write_text(path, json_text(data) + "\n")
 
 
+#: What makes a spreadsheet read a cell as a formula (or start one): such text is written
+#: with a leading ``'``, which spreadsheets hide and read as "this is text".
+FORMULA_STARTS = ("=", "+", "-", "@", "\t", "\r")
+
+
+def inert_cell(value: Any) -> Any:
+    """``value`` as a CSV cell no spreadsheet evaluates: text starting with a formula
+    character, or with ``'`` itself (so that reading back is exact), gets a leading ``'``.
+    Numbers are left alone (``-0.5`` stays a number); :func:`read_cell` undoes it."""
+    if isinstance(value, str) and value.startswith((*FORMULA_STARTS, "'")):
+        return f"'{value}"
+    return value
+
+
+def read_cell(text: str) -> str:
+    """A text cell as it was before :func:`inert_cell`."""
+    return text[1:] if text.startswith("'") else text
+
+
 def csv_text(rows: Iterable[Mapping[str, Any]]) -> str:
+    """``rows`` as CSV (header from the first row), every text cell inert (:func:`inert_cell`)."""
     rows = list(rows)
     buffer = io.StringIO()
     if rows:
         writer = csv.DictWriter(buffer, fieldnames=list(rows[0]), lineterminator="\n")
         writer.writeheader()
-        writer.writerows(rows)
+        writer.writerows({k: inert_cell(v) for k, v in row.items()} for row in rows)
     return buffer.getvalue()
 
 

@@ -126,10 +126,20 @@ def read_results(path: Path, *, warn: Callable[[str], None] | None = None) -> li
                 warn(f"{path}: line {line} {problem}; left out, so its episode runs again")
             continue
         # Keys and labels stay text (an utterance or a fingerprint may look like a number).
-        parsed = {k: (v if k in TEXT_COLUMNS else _number(v)) for k, v in row.items()}
+        # Text was written inert for spreadsheets (outputs.inert_cell): read it back as it was.
+        parsed = {k: _cell(k, v) for k, v in row.items()}
         # A sweep appends a rerun's rows after the ones they replace (ResultsWriter).
         latest[row_key(parsed)] = parsed
     return list(latest.values())
+
+
+def _cell(column: str, text: str) -> Any:
+    from qlap_cli.outputs import read_cell
+
+    if column in TEXT_COLUMNS:
+        return read_cell(text)
+    value = _number(text)
+    return read_cell(value) if isinstance(value, str) else value
 
 
 def _number(text: str | None) -> Any:
@@ -180,10 +190,11 @@ class ResultsWriter:
             self._rewrite()
             return
         from qlap_cli import keys
+        from qlap_cli.outputs import inert_cell
 
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerows([row.get(c, "") for c in self._columns] for row in rows)
+        writer.writerows([inert_cell(row.get(c, "")) for c in self._columns] for row in rows)
         from qlap_cli.outputs import write_error
 
         size = self.path.stat().st_size

@@ -3,6 +3,7 @@ before the episode, and a full disk while writing results, the summary, a figure
 cache is one line naming the path, leaving the old file whole (or none) and no partial row,
 so the rerun picks up where the sweep stopped."""
 
+import csv
 import errno
 import json
 import os
@@ -132,3 +133,29 @@ def test_a_sweep_whose_disk_fills_at_the_end_is_one_line_and_the_rerun_finishes(
     assert again.exit_code == 0, again.output
     assert "0 episodes run, 1 already done" in again.stdout
     assert target.exists()
+
+
+def test_cells_a_spreadsheet_would_run_are_written_inert_and_read_back_exactly(tmp_path):
+    said = ['=HYPERLINK("http://x","y")', "+Mind the cone.", "-Avoid it.", "@cone", "'quoted"]
+    words = tmp_path / "words.txt"
+    words.write_text("\n".join(said) + "\n")
+    out = tmp_path / "out"
+    args = ["compare", short_scenario(tmp_path), "--methods", "masked", "--utterances", words]
+    args += ["-b", "mock", "--out", out]
+    first = qlap(*args)
+    assert first.exit_code == 0, first.output
+    with open(out / "results.csv", newline="") as handle:
+        raw = list(csv.DictReader(handle))
+    assert [r["utterance"] for r in raw] == [f"'{u}" for u in said]  # the leading-quote rule
+    numbers = [v for r in raw for k, v in r.items() if k.startswith(("w_", "err_", "nmse"))]
+    assert all(float(v) == float(v) for v in numbers if v)  # no quote before a number
+    assert any(v.startswith("-") for v in numbers)  # negative numbers among them, as written
+    assert [r["utterance"] for r in read_results(out / "results.csv")] == said
+    again = qlap(*args)
+    assert "0 episodes run, 5 already done" in again.stdout  # the keys read back exactly
+    report = qlap("report", out)
+    assert (
+        report.exit_code == 0
+        and "=HYPERLINK" in report.stdout
+        and "'=HYPERLINK" not in (report.stdout)
+    )

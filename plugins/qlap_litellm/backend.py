@@ -68,6 +68,16 @@ _calls: ContextVar[list[dict[str, Any]] | None] = ContextVar("qlap_litellm_calls
 _SECRET_SHAPE = re.compile(r"\bsk-[A-Za-z0-9_\-]{6,}|Bearer\s+\S+", re.IGNORECASE)
 _URL_USER = re.compile(r"(https?://)[^/@\s]+@")
 _LITELLM_PREFIX = re.compile(r"^(litellm\.\w+:\s*)?(\w+Error:\s*)?(\w+Exception\s*-\s*)?")
+# A local source path (litellm puts its own traceback into some messages).
+_SOURCE_PATH = re.compile(r"""(?:[A-Za-z]:)?[\\/][^\s"',]*[\\/]([^\s"'\\/,]+\.py)""")
+
+
+def _plain(text: str) -> str:
+    """An error message for one line: on one line, without any traceback litellm appended,
+    and with source paths cut to their file names (no local paths in results)."""
+    text = " ".join(text.split())
+    text = text.split("Traceback (most recent call last)", 1)[0].rstrip(" ,:;")
+    return _SOURCE_PATH.sub(r"\1", text)
 
 
 def _litellm(backend: str) -> Any:
@@ -449,7 +459,7 @@ class LiteLLMBackend(ChatBackend):
         failure = _failure(err)
         # The server's own words are in litellm's message; a refused connection only at the root.
         source = _root(err) if failure == "connection" else err
-        detail = _LITELLM_PREFIX.sub("", " ".join(str(source).split()))
+        detail = _LITELLM_PREFIX.sub("", _plain(str(source)))
         detail = self.scrub(detail)[:160] or type(err).__name__
         code = getattr(err, "status_code", None)
         where = redact_url(self.api_base) or self._provider_label()
@@ -870,7 +880,7 @@ class LocalBackend(LiteLLMBackend):
                 "--api-base to that server if you mean to use it"
             ) from None
         except httpx.HTTPError as err:
-            detail = self.scrub(" ".join(str(_root(err)).split()))[:120] or type(err).__name__
+            detail = self.scrub(_plain(str(_root(err))))[:120] or type(err).__name__
             raise QlapError(
                 f"{self.name} backend: cannot reach {where} ({detail}); is the server "
                 f"running? check --api-base"

@@ -213,9 +213,9 @@ def compare_command(
         address=address,
     )
     if network:
-        console.print(
-            f"[dim]{max_concurrency} episode{'' if max_concurrency == 1 else 's'} in flight "
-            "at once (--max-concurrency)[/dim]"
+        console.print(  # the console prints text literally: no markup here
+            f"{max_concurrency} episode{'' if max_concurrency == 1 else 's'} in flight "
+            "at once (--max-concurrency)"
         )
 
     def waiting(holder: str) -> None:
@@ -242,11 +242,12 @@ def compare_command(
             )
             data = report.write_all(outcome.rows, out_dir, console, tune_by=tune_metric)
     except KeyboardInterrupt:
-        typer.echo(
-            f"interrupted: finished episodes are saved in {out_dir / RESULTS}; "
-            "rerun the same command to resume",
-            err=True,
+        saved = (
+            f"finished episodes are saved in {out_dir / RESULTS}"
+            if (out_dir / RESULTS).exists()
+            else "no episode had finished"
         )
+        typer.echo(f"interrupted: {saved}; rerun the same command to resume", err=True)
         raise typer.Exit(130) from None
     if as_json:
         echo_json(data)

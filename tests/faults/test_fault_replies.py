@@ -113,3 +113,32 @@ def test_a_200_that_is_not_a_chat_completion_is_named_and_not_retried(server, bo
     assert line.startswith(f"error: local backend: {server.url} answered HTTP 200 with {what}")
     assert "not a chat completion" in line and "HTTP 500" not in line
     assert server.count() == 1
+
+
+def test_an_error_never_carries_litellm_s_traceback_or_a_local_path(tmp_path):
+    from qlap_litellm.backend import LocalBackend
+
+    backend = LocalBackend(model="m", api_base="http://127.0.0.1:9/v1", offline=True,
+                           cache_dir=tmp_path)  # fmt: skip
+    error = RuntimeError(
+        "litellm.APIError: APIError: OpenAIException - the server said no\nTraceback (most "
+        'recent call last):\n  File "/root/.pyenv/versions/3.11.7/lib/python3.11/site-packages/'
+        'litellm/main.py", line 1234, in completion\n    raise err'
+    )
+    line = backend._explain(error, 2)
+    assert line == (
+        "local backend: http://127.0.0.1:9/v1 failed (RuntimeError) after 2 attempts: the "
+        "server said no"
+    )
+
+
+def test_a_sweep_on_a_network_backend_prints_no_markup(server, tmp_path):
+    words = tmp_path / "words.txt"
+    words.write_text("Mind the cone.\n")
+    result = qlap(
+        "compare", short_scenario(tmp_path), "--methods", "quicklap", "--utterances", words,
+        *local(server.url), "--no-cache", "--out", tmp_path / "out",
+    )  # fmt: skip
+    assert result.exit_code == 0, result.output
+    assert "1 episode in flight at once (--max-concurrency)" in result.stdout
+    assert "[dim]" not in result.output and "[/dim]" not in result.output

@@ -263,9 +263,10 @@ def test_ctrl_c_while_a_request_hangs_is_one_line_and_exit_130(tmp_path, words):
             if proc.poll() is None:
                 os.killpg(proc.pid, signal.SIGKILL)
         assert proc.returncode == 130
+        # Both episodes hang on their first request: nothing finished, no results.csv to name.
+        assert not (out / "results.csv").exists()
         assert stderr.strip() == (
-            f"interrupted: finished episodes are saved in {out / 'results.csv'}; rerun the same "
-            f"command to resume"
+            "interrupted: no episode had finished; rerun the same command to resume"
         )
         assert wait_for(lambda: not any(alive(w) for w in workers), timeout=10)
 

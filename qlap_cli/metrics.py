@@ -46,6 +46,13 @@ def sign_flips(weights: np.ndarray, truth: np.ndarray) -> np.ndarray:
     return np.flatnonzero(signs < 0)
 
 
+def update_sign_flips(before: np.ndarray, after: np.ndarray) -> np.ndarray:
+    """Indices of the features whose weight one update turned to the opposite sign (a weight
+    that was or becomes zero is no flip)."""
+    signs = np.sign(np.asarray(before, dtype=float)) * np.sign(np.asarray(after, dtype=float))
+    return np.flatnonzero(signs < 0)
+
+
 def episode_return(truth: np.ndarray, features: np.ndarray) -> float:
     """θ*·ΣΦ: the true reward of an episode, its per-step features summed over every step."""
     return float(np.asarray(truth, dtype=float) @ np.sum(features, axis=0))

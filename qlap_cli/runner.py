@@ -74,6 +74,37 @@ class RunResult:
         return DEGRADED if self.fallbacks else OK
 
     @property
+    def update_sign_flips(self) -> list[dict[str, Any]]:
+        """Each weight an update turned to the opposite sign: which update (1-based), which
+        feature, its weight before and after. Such an update is allowed (a person may say the
+        robot has a preference backwards) but it is the mark of an extreme reply, e.g. μ = 100
+        with full confidence turning "avoid cones" into "seek cones", so it is reported."""
+        names = self.scenario.feature_names
+        before = self.scenario.initial_weights
+        out = []
+        for n, after in enumerate(self.episode.weights_per_update, 1):
+            for i in metrics.update_sign_flips(before, after):
+                out.append(
+                    {
+                        "update": n,
+                        "feature": names[i],
+                        "before": float(before[i]),
+                        "after": float(after[i]),
+                    }
+                )
+            before = after
+        return out
+
+    @property
+    def warnings(self) -> list[str]:
+        """What a reviewer should see even in an ``ok`` result (one line each)."""
+        return [
+            f"update {f['update']} flipped the sign of {f['feature']} "
+            f"({f['before']:.3g} → {f['after']:.3g})"
+            for f in self.update_sign_flips
+        ]
+
+    @property
     def nmse_per_update(self) -> list[float]:
         truth = self.scenario.ground_truth
         return [metrics.nmse(w, truth) for w in self.episode.weights_per_update]
@@ -107,6 +138,8 @@ class RunResult:
             "nmse_per_update": self.nmse_per_update,
             "weight_errors": scn.weights_dict(metrics.weight_errors(self.final_weights, truth)),
             "sign_flips": [names[i] for i in metrics.sign_flips(self.final_weights, truth)],
+            "update_sign_flips": self.update_sign_flips,
+            "warnings": self.warnings,
             "interpretations": jsonable(self.interpretations),
             "fallbacks": self.fallbacks,
             "wall_s": round(self.wall_s, 4),

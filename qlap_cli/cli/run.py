@@ -21,6 +21,7 @@ from qlap_cli.cli.common import (
     backend_settings,
     echo_json,
     make_console,
+    print_warning,
     user_errors,
     utterance_argument,
 )
@@ -152,6 +153,8 @@ def run_command(
         echo_json(data)
     else:
         print_run(data, out_dir, render_path)
+    for warning in data["warnings"]:  # on stderr, so also beside --json
+        print_warning(warning)
     if data["status"] == runner.FAILED:
         raise QlapError(f"{data['scenario']} {data['method']}: {data['error']}; result not usable")
     if data["fallbacks"] and not allow_fallback:
@@ -236,6 +239,7 @@ def print_run(
         )
     if data["sign_flips"]:
         console.print(f"sign flipped vs θ*: {', '.join(data['sign_flips'])}", style="yellow")
+
     if data["utterance"] == "":
         console.print("utterance: (silence) — no language model asked")
     elif data["utterance"]:

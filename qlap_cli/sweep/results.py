@@ -33,6 +33,7 @@ TEXT_COLUMNS = (
     "error",
     "fallback_reasons",
     "flipped_features",
+    "update_flipped",
     "replay_error",
     "fingerprint",
 )
@@ -53,11 +54,23 @@ def result_columns(data: dict[str, Any], wall_s: float) -> dict[str, Any]:
         **replay_columns(data.get("replay")),
         **({} if flipped is None else {"sign_flips": len(flipped)}),
         **({} if flipped is None else {"flipped_features": " ".join(flipped)}),
+        **update_flip_columns(data.get("update_sign_flips")),
         "fallbacks": len(data["fallbacks"]),
         "fallback_reasons": " | ".join(f["reason"] for f in data["fallbacks"]),
         "wall_s": wall_s,
         **{f"w_{k}": v for k, v in data["final_weights"].items()},
         **{f"err_{k}": v for k, v in data.get("weight_errors", {}).items()},
+    }
+
+
+def update_flip_columns(flips: list[dict[str, Any]] | None) -> dict[str, Any]:
+    """How many weights the episode's updates turned to the opposite sign, and which
+    (``update:feature``), so a row that is ``ok`` still shows an extreme reply's mark."""
+    if flips is None:
+        return {}
+    return {
+        "update_sign_flips": len(flips),
+        "update_flipped": " ".join(f"{f['update']}:{f['feature']}" for f in flips),
     }
 
 

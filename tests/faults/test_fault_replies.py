@@ -7,7 +7,7 @@ import json
 
 import pytest
 from fake_openai import FakeOpenAI, Fault, content
-from faultkit import GOOD, local, qlap, short_scenario
+from faultkit import GOOD, local, qlap, rows, short_scenario
 
 from qlap_cli.testing import one_line_error
 
@@ -142,3 +142,37 @@ def test_a_sweep_on_a_network_backend_prints_no_markup(server, tmp_path):
     assert result.exit_code == 0, result.output
     assert "1 episode in flight at once (--max-concurrency)" in result.stdout
     assert "[dim]" not in result.output and "[/dim]" not in result.output
+
+
+def test_an_extreme_reply_that_flips_a_weight_is_ok_but_says_so(tmp_path):
+    # μ = −100 with full confidence: in range, so the update is applied, but "avoid cones"
+    # becomes "seek cones"; the result and the row say which update flipped which weight.
+    extreme = {"gate": [0, 0, 0, 1], "mu": [0, 0, 0, -100], "confidence": [0, 0, 0, 1]}
+    with FakeOpenAI(**extreme) as server:
+        run = qlap("run", "driving/c", "-m", "quicklap", *local(server.url), "--no-cache", "--json")
+        assert run.exit_code == 0, run.output
+        data = json.loads(run.stdout)
+        assert data["status"] == "ok"
+        assert data["update_sign_flips"] == [
+            {
+                "update": 1,
+                "feature": "cone_distance",
+                "before": 1.0,
+                "after": pytest.approx(-11.591, abs=1e-3),
+            }
+        ]
+        assert data["warnings"] == ["update 1 flipped the sign of cone_distance (1 → -11.6)"]
+        assert "warning: update 1 flipped the sign of cone_distance (1 → -11.6)" in run.stderr
+
+        words = tmp_path / "words.txt"
+        words.write_text("Steer clear of the cone.\n")
+        out = tmp_path / "out"
+        sweep = qlap(
+            "compare", "driving/c", "--methods", "quicklap", "--utterances", words,
+            *local(server.url), "--no-cache", "--out", out,
+        )  # fmt: skip
+        assert sweep.exit_code == 0, sweep.output
+        (row,) = rows(out)
+        assert (row["status"], row["update_sign_flips"], row["update_flipped"]) == (
+            "ok", "1", "1:cone_distance",
+        )  # fmt: skip

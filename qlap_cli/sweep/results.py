@@ -56,6 +56,7 @@ def result_columns(data: dict[str, Any], wall_s: float) -> dict[str, Any]:
         **({} if flipped is None else {"flipped_features": " ".join(flipped)}),
         **update_flip_columns(data.get("update_sign_flips")),
         "fallbacks": len(data["fallbacks"]),
+        "model_calls": model_calls(data.get("interpretations") or []),
         "fallback_reasons": " | ".join(f["reason"] for f in data["fallbacks"]),
         "wall_s": wall_s,
         **{f"w_{k}": v for k, v in data["final_weights"].items()},
@@ -74,6 +75,19 @@ def update_flip_columns(flips: list[dict[str, Any]] | None) -> dict[str, Any]:
     }
 
 
+def model_calls(interpretations: list[dict[str, Any]]) -> int:
+    """Requests an episode sent to a language model (retries included, cached replies not):
+    each stage's trace counts its ``attempts`` (backends that call no model record none; a
+    rule that reads no words has no reading at all)."""
+    return sum(
+        stage.get("attempts", 0)
+        for reading in interpretations
+        if isinstance(reading, dict)
+        for stage in (reading.get("trace") or {}).values()
+        if isinstance(stage, dict) and isinstance(stage.get("attempts"), int)
+    )
+
+
 def replay_columns(replay: dict[str, Any] | None) -> dict[str, float]:
     """The replay's numbers as columns (same seed, and held-out seeds if any)."""
     if replay is None:
@@ -85,10 +99,15 @@ def replay_columns(replay: dict[str, Any] | None) -> dict[str, float]:
         "replay_oracle_return": replay["oracle_return"],
         "replay_regret": replay["regret"],
     }
+    if "regret_direction" in replay:  # results written before the direction replay lack it
+        out["replay_regret_direction"] = replay["regret_direction"]
+        out["replay_return_direction"] = replay["return_direction"]
     held = replay.get("held_out")
     if held:
         out["replay_regret_held_out"] = held["regret"]
         out["replay_return_held_out"] = held["return"]
+        if "regret_direction" in held:
+            out["replay_regret_direction_held_out"] = held["regret_direction"]
     return out
 
 
@@ -172,7 +191,15 @@ def write_results(path: Path, rows: Iterable[dict[str, Any]]) -> list[str]:
 
     rows = list(rows)
     columns: dict[str, None] = dict.fromkeys(
-        [*KEY_COLUMNS, "status", "error", "nmse", "nmse_mean", "replay_regret"]
+        [
+            *KEY_COLUMNS,
+            "status",
+            "error",
+            "nmse",
+            "nmse_mean",
+            "replay_regret_direction",
+            "replay_regret",
+        ]
     )
     for row in rows:
         columns.update(dict.fromkeys(row))

@@ -617,7 +617,7 @@ def transport_limit() -> int:
 
 def _retryable(err: Exception) -> bool:
     """Rate limits, timeouts, lost connections and server errors are worth another try."""
-    return _failure(err) in ("timeout", "connection", "rate", "server")
+    return _failure(err) in ("timeout", "connection", "rate", "server", "not-chat")
 
 
 class OpenAIBackend(LiteLLMBackend):

@@ -107,12 +107,12 @@ COMPLETION_OF_5 = json.dumps(
     ],
     ids=["empty", "html", "sse", "bad-utf8", "number", "not-chat-json"],
 )
-def test_a_200_that_is_not_a_chat_completion_is_named_and_not_retried(server, body, what):
+def test_a_200_that_is_not_a_chat_completion_is_named_for_what_it_is(server, body, what):
     server.always = Fault(body=body)
     line = one_line_error(parse(server.url, "--no-cache"))
     assert line.startswith(f"error: local backend: {server.url} answered HTTP 200 with {what}")
     assert "not a chat completion" in line and "HTTP 500" not in line
-    assert server.count() == 1
+    assert server.count() == 2  # retried once, like a gateway blip
 
 
 def test_an_error_never_carries_litellm_s_traceback_or_a_local_path(tmp_path):

@@ -6,7 +6,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from qlap_cli import humans, plugins
+from qlap_cli import budget, humans, plugins
 from qlap_cli.backends import LanguageBackend
 from qlap_cli.boundary import CheckedDomain, plugin_crash, try_domain
 from qlap_cli.errors import PluginError, QlapError
@@ -68,6 +68,8 @@ def scenario(spec: str | Path, overrides: Overrides = ()) -> Scenario:
         rules=rule_catalog(),
         overrides=overrides,
     )
+    # Before anything is built: an absurd episode is one line now, not hours or all memory.
+    budget.check_episode_cost(scn, registry.get(scn.domain).meta.get("cost", {}))
     return humans.scenario_human(scn)
 
 
@@ -182,7 +184,9 @@ def render(domain: Any, result: Any, path: Path) -> None:
     if draw is None:
         kind = type(getattr(domain, "inner", domain)).__name__
         raise QlapError(f"--render: the {kind} domain cannot draw pictures")
-    draw(result, path)
+    from qlap_cli.outputs import atomic_write_with
+
+    atomic_write_with(path, lambda tmp: draw(result, tmp))
 
 
 def method_list(text: str, flag: str = "--methods") -> list[Updater]:

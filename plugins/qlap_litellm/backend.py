@@ -25,6 +25,7 @@ import random
 import re
 import threading
 import time
+import urllib.parse
 import warnings
 from collections.abc import Callable, Mapping
 from contextvars import ContextVar
@@ -77,6 +78,16 @@ _calls: ContextVar[list[dict[str, Any]] | None] = ContextVar("qlap_litellm_calls
 _SECRET_SHAPE = re.compile(r"\bsk-[A-Za-z0-9_\-]{6,}|Bearer\s+\S+", re.IGNORECASE)
 _URL_USER = re.compile(r"(https?://)[^/@\s]+@")
 _LITELLM_PREFIX = re.compile(r"^(litellm\.\w+:\s*)?(\w+Error:\s*)?(\w+Exception\s*-\s*)?")
+# A local source path (litellm puts its own traceback into some messages).
+_SOURCE_PATH = re.compile(r"""(?:[A-Za-z]:)?[\\/][^\s"',]*[\\/]([^\s"'\\/,]+\.py)""")
+
+
+def _plain(text: str) -> str:
+    """An error message for one line: on one line, without any traceback litellm appended,
+    and with source paths cut to their file names (no local paths in results)."""
+    text = " ".join(text.split())
+    text = text.split("Traceback (most recent call last)", 1)[0].rstrip(" ,:;")
+    return _SOURCE_PATH.sub(r"\1", text)
 
 
 def _litellm(backend: str) -> Any:
@@ -122,12 +133,34 @@ def _env_number(name: str, default: float, *, integer: bool = False, most: float
 
 
 def _check_api_base(api_base: str | None) -> str | None:
-    if api_base is not None and not re.match(r"^https?://[^\s/]+", api_base):
+    if api_base is None:
+        return None
+    problem = None if re.match(r"^https?://[^\s/]+", api_base) else "must be an http(s) URL"
+    if problem is None:
+        try:  # the parts the HTTP client will need: a bad port is otherwise its traceback
+            parts = urllib.parse.urlsplit(api_base)
+            parts.port  # noqa: B018 - parsing it raises ValueError for a bad port
+            api_base.encode("ascii")
+        except ValueError as err:
+            problem = f"is not a valid URL ({err})"
+        except UnicodeEncodeError:
+            problem = "is not a valid URL (it holds non-ASCII characters; encode the host)"
+    if problem is not None:
         raise QlapError(
-            f"--api-base {api_base}: must be an http(s) URL such as {OLLAMA_API_BASE} "
+            f"--api-base {redact_url(api_base)}: {problem}; give one such as {OLLAMA_API_BASE} "
             f"(also settable as llm.api_base in the scenario)"
         )
-    return api_base.rstrip("/") if api_base else None
+    return api_base.rstrip("/")
+
+
+def _check_header_value(value: str, name: str) -> str:
+    """``value`` as HTTP sends it (ASCII), or a one-line error naming where it came from."""
+    if not value.isascii() or any(c in value for c in "\r\n"):
+        raise QlapError(
+            f"{name}: holds characters an HTTP header cannot carry (non-ASCII or a line break); "
+            "check the key was copied whole and nothing else with it"
+        )
+    return value
 
 
 def redact_url(url: str | None) -> str | None:
@@ -436,7 +469,7 @@ class LiteLLMBackend(ChatBackend):
         failure = _failure(err)
         # The server's own words are in litellm's message; a refused connection only at the root.
         source = _root(err) if failure == "connection" else err
-        detail = _LITELLM_PREFIX.sub("", " ".join(str(source).split()))
+        detail = _LITELLM_PREFIX.sub("", _plain(str(source)))
         detail = self.scrub(detail)[:160] or type(err).__name__
         code = getattr(err, "status_code", None)
         where = redact_url(self.api_base) or self._provider_label()
@@ -464,6 +497,15 @@ class LiteLLMBackend(ChatBackend):
             return f"{head} {where} sent a reply over {transport_limit()} bytes; not read"
         if failure == "encoding":
             return f"{head} {where} sent a reply qlap cannot decode ({detail})"
+        if failure == "not-chat":
+            what = self.scrub(str(_named(err, "NotAChatCompletion")))
+            return (
+                f"{head} {where} answered {what}, not a chat completion; check that --api-base "
+                "is an OpenAI-compatible server's /v1"
+            )
+        if failure == "redirect":
+            moved = self.scrub(str(_named(err, "CrossHostRedirect")))
+            return f"{head} {where}: {moved}; set --api-base to that server if you mean to use it"
         status = f"HTTP {code}" if code else type(err).__name__
         return f"{head} {where} failed ({status}) {tries}: {detail}"
 
@@ -509,6 +551,11 @@ def _root(err: BaseException) -> BaseException:
     return _chain(err)[-1]
 
 
+def _named(err: BaseException, name: str) -> BaseException:
+    """The exception of class ``name`` that ``err`` wraps (one of transport.py's)."""
+    return next(e for e in _chain(err) if type(e).__name__ == name)
+
+
 def _failure(err: Exception) -> str:
     """What kind of failure ``err`` is: oversized, encoding, key, model, timeout, connection,
     rate, server, other."""
@@ -516,6 +563,10 @@ def _failure(err: Exception) -> str:
     code = getattr(err, "status_code", None)
     if "ReplyTooLarge" in kinds:
         return "oversized"
+    if "CrossHostRedirect" in kinds:
+        return "redirect"
+    if "NotAChatCompletion" in kinds:
+        return "not-chat"
     if kinds & {"UnsupportedEncoding", "DecodingError"}:
         return "encoding"
     if kinds & {"AuthenticationError", "PermissionDeniedError"} or code in (401, 403):
@@ -562,6 +613,8 @@ def _label(err: Exception) -> str:
         "connection": "cannot connect",
         "oversized": "reply too large",
         "encoding": "undecodable reply",
+        "redirect": "redirected to another host",
+        "not-chat": "not a chat completion",
     }
     return words.get(failure) or (f"HTTP {code}" if code else type(err).__name__)
 
@@ -574,7 +627,7 @@ def transport_limit() -> int:
 
 def _retryable(err: Exception) -> bool:
     """Rate limits, timeouts, lost connections and server errors are worth another try."""
-    return _failure(err) in ("timeout", "connection", "rate", "server")
+    return _failure(err) in ("timeout", "connection", "rate", "server", "not-chat")
 
 
 class OpenAIBackend(LiteLLMBackend):
@@ -603,6 +656,8 @@ class OpenAIBackend(LiteLLMBackend):
         api_base = _check_api_base(api_base)
         self.provider = _provider(model)
         api_key = resolve_key(self.provider, _key_env_vars(self.provider))
+        if api_key is not None:
+            _check_header_value(api_key, f"the API key for {self.provider}")
         if api_key is None and not offline:
             env = _litellm(self.name).validate_environment(model=model)
             # Providers with credentials other than one key (AWS, Vertex) pass this check.
@@ -724,7 +779,9 @@ class LocalBackend(LiteLLMBackend):
         super().__init__(
             model=model if model.startswith("openai/") else f"openai/{model}",
             api_base=api_base,
-            api_key=os.environ.get("QLAP_LOCAL_API_KEY") or "no-key-needed",
+            api_key=_check_header_value(
+                os.environ.get("QLAP_LOCAL_API_KEY") or "no-key-needed", "QLAP_LOCAL_API_KEY"
+            ),
             offline=offline,
             **transport,
         )
@@ -827,8 +884,13 @@ class LocalBackend(LiteLLMBackend):
                 f"{self.name} backend: {where} did not answer GET {path} within "
                 f"{self.timeout:g} s; is the server stuck? raise --timeout or check --api-base"
             ) from None
+        except transport.CrossHostRedirect as err:
+            raise QlapError(
+                f"{self.name} backend: {where}: GET {path}: {self.scrub(str(err))}; set "
+                "--api-base to that server if you mean to use it"
+            ) from None
         except httpx.HTTPError as err:
-            detail = self.scrub(" ".join(str(_root(err)).split()))[:120] or type(err).__name__
+            detail = self.scrub(_plain(str(_root(err))))[:120] or type(err).__name__
             raise QlapError(
                 f"{self.name} backend: cannot reach {where} ({detail}); is the server "
                 f"running? check --api-base"

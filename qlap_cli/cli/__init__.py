@@ -8,11 +8,14 @@ from __future__ import annotations
 
 import gc
 import os
+import signal
+import sys
 
 import typer
 
 from qlap_cli.cli.common import LazyCommand, OneLineErrors, app
 from qlap_cli.cli.keys import keys_app
+from qlap_cli.interrupts import interrupt_once
 
 #: qlap's own commands, imported when run (the summaries are what `qlap --help` lists).
 OneLineErrors.lazy = {
@@ -76,8 +79,12 @@ def main() -> None:
     # ran 4-15x slower waiting on it. Libraries loaded from here on (scipy's BLAS) and the
     # processes started for a sweep read this; an explicit setting wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+    signal.signal(signal.SIGINT, interrupt_once)
     try:
         app(prog_name="qlap")
+    except KeyboardInterrupt:  # before a command began (typer building its options)
+        typer.echo("interrupted", err=True)
+        sys.exit(130)
     finally:
         # litellm's object graph takes seconds to garbage-collect at interpreter exit (even
         # after Ctrl-C); frozen objects are skipped, and the process is ending anyway.

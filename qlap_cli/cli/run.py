@@ -15,8 +15,9 @@ from qlap_cli.cli.common import (
     backend_options,
     echo_json,
     make_console,
-    text_argument,
+    print_warning,
     user_errors,
+    utterance_argument,
 )
 from qlap_cli.errors import QlapError
 from qlap_cli.progress import EpisodeProgress
@@ -84,7 +85,7 @@ def run_command(
     from qlap_cli.evaluation import episodes_evaluated, evaluate
 
     if utterance is not None:
-        utterance = text_argument(utterance, "--utterance")
+        utterance = utterance_argument(utterance, "--utterance")
     if scenario is None:
         scenario = assemble.default_scenario()
         typer.echo(f"no scenario given: running {scenario} (name one to choose another)", err=True)
@@ -138,6 +139,8 @@ def run_command(
         echo_json(data)
     else:
         print_run(data, out_dir, render_path)
+    for warning in data["warnings"]:  # on stderr, so also beside --json
+        print_warning(warning)
     if data["status"] == runner.FAILED:
         raise QlapError(f"{data['scenario']} {data['method']}: {data['error']}; result not usable")
     if data["fallbacks"] and not allow_fallback:
@@ -157,6 +160,14 @@ def _render_path(render: str):
         raise QlapError(f"--render {render}: the picture must end in .png or .gif")
     if path.parent and not path.parent.exists():
         raise QlapError(f"--render {render}: the folder {path.parent} does not exist")
+    from qlap_cli.outputs import writable
+
+    # Asked now, not after the whole episode has run.
+    if not writable(path.parent):
+        raise QlapError(
+            f"--render {render}: cannot write in the folder {path.parent}; choose one you can "
+            "write to"
+        )
     return path
 
 
@@ -219,6 +230,7 @@ def print_run(
         )
     if data["sign_flips"]:
         console.print(f"sign flipped vs θ*: {', '.join(data['sign_flips'])}", style="yellow")
+
     if data["utterance"] == "":
         console.print("utterance: (silence) — no language model asked")
     elif data["utterance"]:

@@ -268,8 +268,10 @@ def _save(fig, path: Path, plt, note: str = "", caption: str = "") -> Path:
     if note:
         height = 0.03 * 4.2 / fig.get_figheight() if caption else 0.005
         fig.text(0.01, height, note, fontsize=7, color="#a05000", ha="left", va="bottom")
-    tmp = path.with_name(f".{path.name}.tmp.png")
-    fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    tmp.replace(path)
+    from qlap_cli.outputs import atomic_write_with
+
+    try:
+        atomic_write_with(path, lambda tmp: fig.savefig(tmp, dpi=120))
+    finally:
+        plt.close(fig)
     return path

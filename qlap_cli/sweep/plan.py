@@ -23,7 +23,8 @@ import numpy as np
 import yaml
 
 from qlap_cli.errors import QlapError
-from qlap_cli.fields import load_yaml
+from qlap_cli.fields import load_yaml, short
+from qlap_cli.scenario import utterance_problem
 
 # The authors' seed derivation (numpy legacy generator seeded 859): --seed-list paper gives
 # their five.
@@ -85,6 +86,9 @@ def read_utterances(spec: str) -> Utterances:
         items = [line.strip() for line in text.splitlines() if line.strip()]
     if not items:
         raise QlapError(f"--utterances {spec}: the file lists no utterances")
+    for number, item in enumerate(items, 1):
+        if (problem := utterance_problem(item)) is not None:
+            raise QlapError(f"--utterances {spec}: utterance {number} {problem}")
     return list(dict.fromkeys(items))
 
 
@@ -124,10 +128,13 @@ def parse_axis(text: str, flag: str = "--set", methods: frozenset[str] | None = 
     if not sep or not key or not values_text.strip():
         raise QlapError(f"{flag} {text!r}: expected KEY=V1,V2,..., e.g. {example}")
     try:
-        values = yaml.safe_load(f"[{values_text}]")
-    except yaml.YAMLError:
+        values = load_yaml(f"[{values_text}]")
+    except yaml.YAMLError as err:
+        problem = getattr(err, "problem", None)
+        if problem is not None and "digits" in problem:  # an integer Python will not read
+            raise QlapError(f"{flag} {short(text)}: {problem}") from None
         raise QlapError(
-            f"{flag} {text!r}: the values are not a comma-separated list; quote text that "
+            f"{flag} {short(text)}: the values are not a comma-separated list; quote text that "
             "contains commas"
         ) from None
     unique = {label_value(v): v for v in values}

@@ -9,8 +9,11 @@ episode runs again instead of turning into a junk row.
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
+import os
+import sys
 from collections.abc import Callable, Iterable
 from pathlib import Path
 from typing import Any
@@ -30,6 +33,7 @@ TEXT_COLUMNS = (
     "error",
     "fallback_reasons",
     "flipped_features",
+    "update_flipped",
     "replay_error",
     "fingerprint",
 )
@@ -50,12 +54,24 @@ def result_columns(data: dict[str, Any], wall_s: float) -> dict[str, Any]:
         **replay_columns(data.get("replay")),
         **({} if flipped is None else {"sign_flips": len(flipped)}),
         **({} if flipped is None else {"flipped_features": " ".join(flipped)}),
+        **update_flip_columns(data.get("update_sign_flips")),
         "fallbacks": len(data["fallbacks"]),
         "model_calls": model_calls(data.get("interpretations") or []),
         "fallback_reasons": " | ".join(f["reason"] for f in data["fallbacks"]),
         "wall_s": wall_s,
         **{f"w_{k}": v for k, v in data["final_weights"].items()},
         **{f"err_{k}": v for k, v in data.get("weight_errors", {}).items()},
+    }
+
+
+def update_flip_columns(flips: list[dict[str, Any]] | None) -> dict[str, Any]:
+    """How many weights the episode's updates turned to the opposite sign, and which
+    (``update:feature``), so a row that is ``ok`` still shows an extreme reply's mark."""
+    if flips is None:
+        return {}
+    return {
+        "update_sign_flips": len(flips),
+        "update_flipped": " ".join(f"{f['update']}:{f['feature']}" for f in flips),
     }
 
 
@@ -113,6 +129,9 @@ def read_results(path: Path, *, warn: Callable[[str], None] | None = None) -> li
     """
     if not path.exists():
         return []
+    # A field may be as long as anything qlap writes (an error, a list of fallback reasons);
+    # csv's default cap of 131,072 characters would make qlap's own folder unreadable.
+    csv.field_size_limit(min(sys.maxsize, 2**31 - 1))
     try:
         with path.open(newline="", encoding="utf-8") as handle:
             reader = csv.reader(handle)
@@ -139,10 +158,20 @@ def read_results(path: Path, *, warn: Callable[[str], None] | None = None) -> li
                 warn(f"{path}: line {line} {problem}; left out, so its episode runs again")
             continue
         # Keys and labels stay text (an utterance or a fingerprint may look like a number).
-        parsed = {k: (v if k in TEXT_COLUMNS else _number(v)) for k, v in row.items()}
+        # Text was written inert for spreadsheets (outputs.inert_cell): read it back as it was.
+        parsed = {k: _cell(k, v) for k, v in row.items()}
         # A sweep appends a rerun's rows after the ones they replace (ResultsWriter).
         latest[row_key(parsed)] = parsed
     return list(latest.values())
+
+
+def _cell(column: str, text: str) -> Any:
+    from qlap_cli.outputs import read_cell
+
+    if column in TEXT_COLUMNS:
+        return read_cell(text)
+    value = _number(text)
+    return read_cell(value) if isinstance(value, str) else value
 
 
 def _number(text: str | None) -> Any:
@@ -201,12 +230,25 @@ class ResultsWriter:
             self._rewrite()
             return
         from qlap_cli import keys
+        from qlap_cli.outputs import inert_cell
 
         buffer = io.StringIO()
         writer = csv.writer(buffer, lineterminator="\n")
-        writer.writerows([row.get(c, "") for c in self._columns] for row in rows)
-        with self.path.open("a", encoding="utf-8", errors="backslashreplace", newline="") as out:
-            out.write(keys.scrub(buffer.getvalue()))
+        writer.writerows([inert_cell(row.get(c, "")) for c in self._columns] for row in rows)
+        from qlap_cli.outputs import write_error
+
+        size = self.path.stat().st_size
+        try:
+            with self.path.open(
+                "a", encoding="utf-8", errors="backslashreplace", newline=""
+            ) as out:
+                out.write(keys.scrub(buffer.getvalue()))
+                out.flush()
+        except OSError as err:
+            # A full disk may take part of a row: cut the file back to its last whole row.
+            with contextlib.suppress(OSError):
+                os.truncate(self.path, size)
+            raise write_error(self.path, err) from None
         self._appended = True
 
     def close(self) -> None:

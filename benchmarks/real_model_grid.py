@@ -158,11 +158,14 @@ def replay_command(dataset: Path, block: dict, out: Path) -> list[str]:
 
 
 def ci_cell(values: list[float]) -> str:
-    from qlap_cli.sweep.stats import bootstrap_ci
+    """Mean, its 95 % interval (none from fewer than six distinct outcomes) and n."""
+    from qlap_cli.sweep.stats import bootstrap_ci, effective_n
 
     ci = bootstrap_ci(values)
     interval = f" [{ci[0]:.3f}, {ci[1]:.3f}]" if ci else ""
-    return f"{sum(values) / len(values):.4f}{interval} (n={len(values)})"
+    distinct = effective_n(values)
+    n = f"n={len(values)}" + (f", {distinct} distinct" if distinct < len(values) else "")
+    return f"{sum(values) / len(values):.4f}{interval} ({n})"
 
 
 def paired_cell(comparison) -> str:

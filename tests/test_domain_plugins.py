@@ -109,6 +109,9 @@ def test_editing_a_plugins_domain_reruns_its_episodes(editable_plugin, tmp_path)
     before = rows_of(out)[0]
     assert "0 episodes run, 1 already done" in cli.invoke(app, args).output
     source.write_text(source.read_text().replace("GAIN = 1.0", "GAIN = 2.0  # doubled"))
+    # The domain check imported the module into this process; a new `qlap` process (as a user
+    # reruns it) imports the edited source, so the test forgets the module the same way.
+    sys.modules.pop("qlap_tmp_domain", None)
     again = cli.invoke(app, args)
     assert "1 episode run, 0 already done" in again.output, again.output
     after = rows_of(out)[0]

@@ -194,9 +194,10 @@ def test_compare_runs_network_episodes_concurrently_and_replays_from_the_cache(s
 
 
 def _numbers(csv_text):
-    """The results table without its wall-clock column."""
+    """The results table without what a replay from the cache changes: the wall clock and the
+    model calls made (none, when every reply comes from the cache)."""
     import csv
     import io
 
     rows = list(csv.DictReader(io.StringIO(csv_text)))
-    return [{k: v for k, v in row.items() if k != "wall_s"} for row in rows]
+    return [{k: v for k, v in row.items() if k not in ("wall_s", "model_calls")} for row in rows]

@@ -116,7 +116,7 @@ def error_message(result):
         ),
         (
             "short-features",
-            "domain 'short-features' of plugin 'faults': features() at step 1 has 3 values, but "
+            "domain 'short-features' of plugin 'faults': features() at step 0 has 3 values, but "
             "the scenario has 4 features (progress, path, obstacle_clearance, zone_clearance); "
             "return one finite number per name in scenario.feature_names, in that order",
         ),
@@ -137,7 +137,9 @@ def test_a_domain_that_breaks_its_contract_is_one_line(tmp_path, domain, message
     for extra in ([], ["--json"], ["--out", str(tmp_path / "out")]):
         result = runner.invoke(app, ["run", scenario(tmp_path, domain), "-m", "phri", *extra])
         assert error_message(result) == message
-    assert not (tmp_path / "out" / "result.json").exists()
+    # The failed result is written, so the folder says what went wrong.
+    written = json.loads((tmp_path / "out" / "result.json").read_text())
+    assert written["status"] == "failed" and written["error"] == message
 
 
 def test_a_domain_crash_names_the_method_and_the_line(tmp_path):

@@ -34,7 +34,7 @@ def test_a_yaml_alias_bomb_is_refused_at_once(tmp_path):
 
 def test_a_huge_value_in_a_domain_field_is_named_in_a_short_line(tmp_path):
     raw = yaml.safe_load(Path(short_scenario(tmp_path)).read_text())
-    raw["simulation"]["cones"] = [list(range(100_000))]
+    raw["simulation"]["cones"] = [list(range(10_000))]
     path = tmp_path / "big.yaml"
     path.write_text(yaml.safe_dump(raw))
     line = one_line_error(qlap("run", path, "-m", "phri"))

@@ -177,7 +177,7 @@ def test_killing_a_sweep_takes_its_workers_with_it(tmp_path, how):
 def test_a_worker_killed_mid_sweep_fails_its_episode_and_the_sweep_finishes(tmp_path):
     # What the out-of-memory killer does to one worker: its episode becomes failed rows
     # naming the signal, the other episodes run on a fresh pool, and the summary is written.
-    scenario, out = short_scenario(tmp_path, steps=200), tmp_path / "out"
+    scenario, out = short_scenario(tmp_path, steps=2000), tmp_path / "out"
     args = ["compare", scenario, "--methods", "masked,quicklap", "--seeds", "3"]
     args += ["--workers", "2", "--out", out]  # 36 episodes, one row each
     scratch = tmp_path / "scratch"  # where the pool notes which job each worker started

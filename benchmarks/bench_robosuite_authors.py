@@ -36,6 +36,7 @@ from qlap_cli import assemble, metrics, runner
 from qlap_cli.episode import Correction
 from qlap_cli.interpreter import Interpreter
 from qlap_cli.sweep.results import read_results
+from qlap_robosuite.config import FEATURES
 
 SCENARIO = ROOT / "scenarios" / "robosuite" / "two_block_authors.yaml"
 DOCS = ROOT / "docs" / "robosuite.md"
@@ -190,17 +191,6 @@ def versions_table(paths: list[Path], sweep: Path | None) -> str:
             ]
         )
     return markdown_table(["run", "seed", "NMSE", "minus the authors'", "ΔΦ"], out)
-
-
-FEATURES = (
-    "green_clearance",
-    "velocity",
-    "collision_safety",
-    "joint_safety",
-    "block_to_target_zone",
-    "zone_c_clearance",
-    "height_maintain",
-)
 
 
 RULES = (

@@ -35,21 +35,13 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
 
+from bench_compare import PAPER  # noqa: E402
 from readme_tables import markdown_table, replace_table  # noqa: E402
 
 SCENARIOS = ["driving/c", "driving/cp", "driving/cpc3", "driving/cpc4"]
 LANGUAGE_RULES = ["quicklap", "masked", "language-only", "no-context"]
-# The paper's Table (gpt-4o) for the rules it reports; the others it does not show.
-PAPER_NMSE = {
-    ("C", "masked"): 0.4783,
-    ("C", "quicklap"): 0.2071,
-    ("CP", "masked"): 0.3034,
-    ("CP", "quicklap"): 0.0761,
-    ("CPC-3", "masked"): 0.4177,
-    ("CPC-3", "quicklap"): 0.3468,
-    ("CPC-4", "masked"): 0.2876,
-    ("CPC-4", "quicklap"): 0.2058,
-}
+# The paper's per-scenario NMSE (gpt-4o) for the rules it reports: bench_compare.PAPER.
+PAPER_COLUMN = {"phri": 0, "masked": 1, "quicklap": 2}
 
 
 def qlap(*args: str) -> subprocess.CompletedProcess:
@@ -183,6 +175,16 @@ def table(args: argparse.Namespace) -> None:
     header = read_packed(dataset)[0]
     lines, replayed = [], 0
     with tempfile.TemporaryDirectory() as tmp:
+        # pHRI reads no words: one run over every scenario the set covers serves each rule.
+        scenarios = list(dict.fromkeys(s for block in header["grid"] for s in block["scenarios"]))
+        phri_out = Path(tmp) / "phri"
+        phri = qlap(
+            "compare", *scenarios, "--methods", "phri", "--backend", "mock",
+            "--out", str(phri_out),
+        )  # fmt: skip
+        if phri.returncode != 0:
+            raise SystemExit(f"pHRI run failed:\n{phri.stderr}")
+        physical = {(r["scenario"], r["utterance"]): float(r["nmse"]) for r in rows(phri_out)}
         for block in header["grid"]:
             real_out, mock_out = Path(tmp) / f"real-{block['method']}", Path(tmp) / "mock"
             done = qlap(*replay_command(dataset, block, real_out))
@@ -194,14 +196,6 @@ def table(args: argparse.Namespace) -> None:
             )  # fmt: skip
             if mock.returncode != 0:
                 raise SystemExit(f"mock run of {block['method']} failed:\n{mock.stderr}")
-            phri_out = Path(tmp) / f"phri-{block['method']}"
-            phri = qlap(
-                "compare", *block["scenarios"], "--methods", "phri", "--backend", "mock",
-                "--out", str(phri_out),
-            )  # fmt: skip
-            if phri.returncode != 0:
-                raise SystemExit(f"pHRI run failed:\n{phri.stderr}")
-            physical = {(r["scenario"], r["utterance"]): float(r["nmse"]) for r in rows(phri_out)}
             real = rows(real_out)
             replayed += len(real)
             mocked = {
@@ -215,7 +209,8 @@ def table(args: argparse.Namespace) -> None:
                 real_nmse = [float(r["nmse"]) for r in found]
                 mock_nmse = [mocked[(scenario, r["utterance"])] for r in found]
                 phri_nmse = [physical[(scenario, r["utterance"])] for r in found]
-                paper = PAPER_NMSE.get((scenario, block["method"]))
+                column = PAPER_COLUMN.get(block["method"])
+                paper = None if column is None else PAPER[scenario][column]
                 lines.append(
                     [
                         scenario,

@@ -79,7 +79,10 @@ def main() -> None:
     # ran 4-15x slower waiting on it. Libraries loaded from here on (scipy's BLAS) and the
     # processes started for a sweep read this; an explicit setting wins.
     os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
-    signal.signal(signal.SIGINT, interrupt_once)
+    # qlap_cli.entry installed it already, and a Ctrl-C during the imports may have set it
+    # to "ignore" since: installing it again would let a second Ctrl-C strike the cleanup.
+    if signal.getsignal(signal.SIGINT) is signal.default_int_handler:
+        signal.signal(signal.SIGINT, interrupt_once)
     try:
         app(prog_name="qlap")
     except KeyboardInterrupt:  # before a command began (typer building its options)

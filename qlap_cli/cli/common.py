@@ -116,6 +116,22 @@ class OneLineErrors(TyperGroup):
             if name not in self.lazy:
                 self._commands.setdefault(name, command)
 
+    # typer turns a Ctrl-C that lands while it parses the command line or imports a command
+    # into a silent exit 130; a command's own Ctrl-C has been reported by the time it gets here.
+    def make_context(self, *args: Any, **kwargs: Any) -> Any:
+        try:
+            return super().make_context(*args, **kwargs)
+        except KeyboardInterrupt:
+            typer.echo("interrupted", err=True)
+            raise typer.Exit(130) from None
+
+    def invoke(self, ctx: Any) -> Any:
+        try:
+            return super().invoke(ctx)
+        except KeyboardInterrupt:
+            typer.echo("interrupted", err=True)
+            raise typer.Exit(130) from None
+
     def main(self, args: Sequence[str] | None = None, **kwargs: Any) -> Any:
         standalone = kwargs.pop("standalone_mode", True)
         try:

@@ -37,6 +37,31 @@ def _watch_parent(parent: int) -> None:
     os._exit(1)
 
 
+def _block_sigint() -> None:
+    signal.pthread_sigmask(signal.SIG_BLOCK, {signal.SIGINT})
+
+
+def _unblock_sigint() -> None:
+    signal.pthread_sigmask(signal.SIG_UNBLOCK, {signal.SIGINT})
+
+
+def _ignore_sigint_then_unblock() -> None:
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+    _unblock_sigint()
+
+
+# A forked worker starts with the parent's Ctrl-C handler; a Ctrl-C arriving before the
+# initializer runs would raise inside multiprocessing's start-up code and print a traceback.
+# SIGINT is blocked across the fork: the parent receives a pending one right after, the child
+# discards it once it ignores SIGINT.
+if hasattr(os, "register_at_fork"):
+    os.register_at_fork(
+        before=_block_sigint,
+        after_in_parent=_unblock_sigint,
+        after_in_child=_ignore_sigint_then_unblock,
+    )
+
+
 def _start_worker() -> None:
     signal.signal(signal.SIGINT, signal.SIG_IGN)
     parent = os.getppid()

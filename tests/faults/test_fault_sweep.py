@@ -245,6 +245,44 @@ def test_a_burst_of_ctrl_c_is_one_line_and_exit_130(tmp_path, when):
     assert stderr.startswith("interrupted")
 
 
+SWALLOWS_THE_FIRST_CTRL_C = """
+import signal, time
+from qlap_cli import interrupts
+signal.signal(signal.SIGINT, interrupts.interrupt_once)
+print("ready", flush=True)
+while True:
+    try:
+        time.sleep(0.01)
+    except KeyboardInterrupt:  # a library that swallows it, as llvmlite's callbacks do
+        print("swallowed", flush=True)
+"""
+
+
+def test_ctrl_c_swallowed_by_a_library_is_answered_by_the_next_one(tmp_path):
+    # A burst right after the first Ctrl-C is ignored (it would strike the cleanup); a press
+    # after the burst means the first was lost, and the program ends at once: one line, 130.
+    import subprocess
+
+    proc = subprocess.Popen(
+        [sys.executable, "-c", SWALLOWS_THE_FIRST_CTRL_C],
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+    )  # fmt: skip
+    try:
+        assert proc.stdout.readline() == "ready\n"
+        proc.send_signal(signal.SIGINT)
+        assert proc.stdout.readline() == "swallowed\n"
+        proc.send_signal(signal.SIGINT)  # within the burst: ignored
+        time.sleep(0.2)
+        assert proc.poll() is None
+        time.sleep(1.0)
+        proc.send_signal(signal.SIGINT)
+        stdout, stderr = proc.communicate(timeout=10)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+    assert (proc.returncode, stdout, stderr) == (130, "", "interrupted\n")
+
+
 @linux
 @pytest.mark.llm
 def test_ctrl_c_while_a_request_hangs_is_one_line_and_exit_130(tmp_path, words):

@@ -23,8 +23,8 @@ from pathlib import Path
 import bench_compare
 import bench_robustness
 import numpy as np
-from readme_tables import ROOT, replace_table
-from sweeps import run_compare
+from readme_tables import ROOT, markdown_table, replace_table
+from sweeps import Sweep, run_compare
 
 from qlap_cli.sweep import stats, summary
 from qlap_cli.sweep.results import RESULTS, read_results
@@ -35,10 +35,8 @@ METRICS = {
     "replay_regret_direction": ("replay regret (direction at ‖θ*‖)", 1),
 }
 PHRI = "phri (learning.lr.phri=0.5)"
-PHRI_FAST = "phri (learning.lr.phri=4)"
 NAMES = {
     PHRI: "pHRI (rate 0.5)",
-    PHRI_FAST: "pHRI (rate 4)",
     "phri": "pHRI",
     "masked": "Masked",
     "language-only": "Language-only",
@@ -52,8 +50,10 @@ DRIVING_PAIRS = (
     ("masked", PHRI),
     ("quicklap", "language-only"),
     ("no-context", "quicklap"),
-    (PHRI_FAST, "quicklap"),
 )
+#: Sections whose verdicts docs/results.md shows at a glance (driving-tuned's verdicts are
+#: already the paired column of bench_compare's tuned table).
+VERDICT_TABLES = ("driving", "robustness-driving", "robustness-two_block")
 #: QuickLAP's change with each person set against language-only's.
 CONTRAST = ("quicklap", "language-only")
 
@@ -87,6 +87,15 @@ def driving_claims(rows: list[dict]) -> list[Claim]:
                 if result.n:
                     out.append(Claim("driving", "rule", rule, reference, metric, scope, result))
     return out
+
+
+def tuned_claims(sweep: Sweep) -> list[Claim]:
+    """QuickLAP against pHRI, each at the setting chosen on the other scenarios."""
+    return [
+        Claim("driving-tuned", "rule", "quicklap", "phri", metric, scope, result)
+        for (scope, metric), result in bench_compare.tuned_comparison(sweep).items()
+        if metric in METRICS and result.n
+    ]
 
 
 def per_episode(rows: list[dict], metric: str) -> dict[tuple, float]:
@@ -217,6 +226,35 @@ def section_text(claims: list[Claim], section: str) -> str:
     return "\n".join(lines).rstrip("\n")
 
 
+def _scopeless_head(claim: Claim) -> str:
+    subject, reference = _name(claim.subject), _name(claim.reference)
+    if claim.kind == "rule":
+        return f"{subject} − {reference}"
+    if claim.kind == "person":
+        return f"{subject}: `{reference}` − `expert`"
+    return f"{subject}'s change − {_name(CONTRAST[1])}'s, `{reference}`"
+
+
+def verdict_table(claims: list[Claim], section: str) -> str:
+    """The section's claims at a glance: one row per comparison and measure, one column per
+    scope, each cell the difference, its interval and the verdict (the sentences on
+    docs/statistics.md have n, P(better) and Holm's p)."""
+    mine = [c for c in claims if c.section == section]
+    scopes = list(dict.fromkeys(c.scope for c in mine))
+    cells: dict[tuple[str, str], dict[str, str]] = defaultdict(dict)
+    for c in mine:
+        digits = METRICS[c.metric][1]
+        r = c.result
+        ci = "" if r.ci is None else f" [{r.ci[0]:+.{digits}f}, {r.ci[1]:+.{digits}f}]"
+        cells[(_scopeless_head(c), c.metric)][c.scope] = f"{r.diff:+.{digits}f}{ci}: {r.verdict}"
+    header = ["comparison", "measure", *scopes]
+    body = [
+        [head, METRICS[metric][0], *(row.get(scope, "") for scope in scopes)]
+        for (head, metric), row in cells.items()
+    ]
+    return markdown_table(header, body)
+
+
 def rows_of(out: Path) -> list[dict]:
     return read_results(out / RESULTS)
 
@@ -230,13 +268,10 @@ def main() -> None:
     parser.add_argument("--write", action="store_true", help=f"write into {PAGE.name}")
     args = parser.parse_args()
     workers = ["--workers", str(args.workers)] if args.workers else []
-    driving = [
-        *sorted(str(p) for p in (ROOT / "scenarios" / "driving").glob("*.yaml")),
-        *("--methods", ",".join(bench_compare.METHODS), "--utterances", "paper"),
-        *("--seed-list", "paper", "--backend", "mock"),
-        *("--tune", f"phri:learning.lr.phri={bench_compare.PHRI_RATES}"),
-    ]
-    grids = {"driving": (driving, args.out / "bench-driving")}
+    grids = {
+        "driving": (bench_compare.paper_grid(5), args.out / "bench-driving"),
+        "driving-tuned": (bench_compare.tuned_grid(5), args.out / "bench-driving-tuned"),
+    }
     domains = ["driving", *(["two_block"] if args.two_block else [])]
     for domain in domains:
         grids[f"robustness-{domain}"] = (
@@ -255,6 +290,8 @@ def main() -> None:
         rows = rows_of(out)
         if section == "driving":
             claims += driving_claims(rows)
+        elif section == "driving-tuned":
+            claims += tuned_claims(sweep)
         else:
             claims += robustness_claims(rows, section.removeprefix("robustness-"))
     claims = with_holm(claims)
@@ -263,6 +300,8 @@ def main() -> None:
         print(f"\n## {section}\n\n{text}")
         if args.write:
             replace_table(f"findings-{section}", text, PAGE)
+            if section in VERDICT_TABLES:
+                replace_table(f"verdicts-{section}", verdict_table(claims, section))
     print(f"\n{len(claims)} comparisons, Holm-adjusted together")
 
 

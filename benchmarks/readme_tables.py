@@ -29,6 +29,7 @@ DOCS = ROOT / "docs"
 TABLES: dict[str, Path] = {
     "driving-nmse": DOCS / "results.md",  # bench_compare.py
     "driving-replay": DOCS / "results.md",  # bench_compare.py
+    "driving-tuned": DOCS / "results.md",  # bench_compare.py
     "robustness-driving": DOCS / "results.md",  # bench_robustness.py
     "robustness-two_block": DOCS / "results.md",  # bench_robustness.py
     "robosuite-two_block": DOCS / "robosuite.md",  # bench_robosuite_grid.py
@@ -39,12 +40,17 @@ TABLES: dict[str, Path] = {
     "sensitivity-finding": DOCS / "experiments.md",  # bench_sensitivity.py
     "robosuite-live": DOCS / "person-in-the-loop.md",  # bench_play_robosuite.py
     "real-model-driving": DOCS / "local-models.md",  # real_model_grid.py
+    "real-model-robustness": DOCS / "local-models.md",  # real_model_grid.py
     "authors-phri": DOCS / "robosuite.md",  # bench_robosuite_authors.py
     "authors-time": DOCS / "robosuite.md",  # bench_robosuite_authors.py
     "authors-versions": DOCS / "robosuite.md",  # bench_robosuite_authors.py
     "authors-rules": DOCS / "robosuite.md",  # bench_robosuite_authors.py
     "robosuite-family": DOCS / "robosuite.md",  # bench_robosuite_family.py
     "findings-driving": DOCS / "statistics.md",  # findings.py
+    "findings-driving-tuned": DOCS / "statistics.md",  # findings.py
+    "verdicts-driving": DOCS / "results.md",  # findings.py
+    "verdicts-robustness-driving": DOCS / "results.md",  # findings.py
+    "verdicts-robustness-two_block": DOCS / "results.md",  # findings.py
     "findings-robustness-driving": DOCS / "statistics.md",  # findings.py
     "findings-robustness-two_block": DOCS / "statistics.md",  # findings.py
 }
@@ -64,6 +70,15 @@ def mean_sem(mean: float | None, sem: float | None, digits: int = 4) -> str:
     if mean is None or not math.isfinite(mean):
         return "—"
     return f"{mean:.{digits}f} ± {sem:.{digits}f}"
+
+
+def mean_ci(mean: float | None, ci: Sequence[float] | None, n: int | None, digits: int = 4) -> str:
+    """``0.2748 [0.2104, 0.3312] n 6`` (n: the distinct outcomes the interval rests on);
+    ``[no spread]`` where the cell has no interval, ``—`` for a missing value."""
+    if mean is None or not math.isfinite(mean):
+        return "—"
+    shown = "[no spread]" if ci is None else f"[{ci[0]:.{digits}f}, {ci[1]:.{digits}f}]"
+    return f"{mean:.{digits}f} {shown} n {n}"
 
 
 def markers(name: str) -> re.Pattern[str]:

@@ -15,6 +15,9 @@ Three steps, each resumable:
     # 3. table: replay the packed set offline (no server), run the mock on the same cells and
     #    write the side-by-side table into docs/local-models.md
     python benchmarks/real_model_grid.py table datasets/real-models/qwen2.5-coder-1.5b.jsonl.gz
+    # 4. robustness (with --robustness at steps 1 and 2: QuickLAP with the misleading,
+    #    contradicting and indirect people): their table, real model beside the mock
+    python benchmarks/real_model_grid.py robustness datasets/real-models/qwen2.5-coder-1.5b.jsonl.gz
 
 The replies are keyed by the request (prompt, model name, seed, schema, the server's URL), so
 record against the URL the replay will name: the `local` backend's default,
@@ -26,11 +29,15 @@ from __future__ import annotations
 import argparse
 import csv
 import hashlib
+import json
 import subprocess
 import sys
 import tempfile
 from collections import defaultdict
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
+
+import numpy as np
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT / "benchmarks"))
@@ -39,7 +46,23 @@ from bench_compare import PAPER  # noqa: E402
 from readme_tables import markdown_table, replace_table  # noqa: E402
 
 SCENARIOS = ["driving/c", "driving/cp", "driving/cpc3", "driving/cpc4"]
+#: A results row's scenario name → the name `qlap` takes.
+SCENARIO_FILES = {
+    "C": "driving/c",
+    "CP": "driving/cp",
+    "CPC-3": "driving/cpc3",
+    "CPC-4": "driving/cpc4",
+}
 LANGUAGE_RULES = ["quicklap", "masked", "language-only", "no-context"]
+#: Each driving scenario file lists the paper's six utterances.
+UTTERANCES = 6
+#: The robustness suite with a real model: QuickLAP with the people whose words and hands
+#: disagree or whose words are vague, each saying their own words on two seeds (as
+#: bench_robustness.py runs them), recorded into ``--out``/robustness.
+ROBUSTNESS = "robustness"
+ROBUSTNESS_RULE = "quicklap"
+ROBUSTNESS_HUMANS = ("misleading", "contradicting", "indirect")
+ROBUSTNESS_SEEDS = 2
 # The paper's per-scenario NMSE (gpt-4o) for the rules it reports: bench_compare.PAPER.
 PAPER_COLUMN = {"phri": 0, "masked": 1, "quicklap": 2}
 
@@ -59,40 +82,68 @@ def rows(folder: Path) -> list[dict[str, str]]:
         return list(csv.DictReader(f))
 
 
+def compare_command(args: argparse.Namespace, method: str, out: Path, people: bool) -> list[str]:
+    """The recording ``qlap compare`` of one rule (with the expert, or with the robustness
+    suite's people on ``ROBUSTNESS_SEEDS`` seeds)."""
+    command = [
+        sys.executable, "-m", "qlap_cli", "compare", *args.scenarios, "--methods", method,
+        "--utterances", "paper", "--backend", "local", "--model", args.model,
+        "--cache", args.cache, "--out", str(out), "--timeout", str(args.timeout),
+        "--retries", "2",
+    ]  # fmt: skip
+    if people:
+        command += ["--human", ",".join(ROBUSTNESS_HUMANS), "--seeds", str(ROBUSTNESS_SEEDS)]
+    if args.api_base:
+        command += ["--api-base", args.api_base]
+    return command
+
+
 def record(args: argparse.Namespace) -> None:
-    for method in args.methods.split(","):
-        out = Path(args.out) / method
+    runs = [(m, Path(args.out) / m, False) for m in args.methods.split(",") if m]
+    if args.robustness:
+        runs.append((ROBUSTNESS_RULE, Path(args.out) / ROBUSTNESS, True))
+    for method, out, people in runs:
         print(f"recording {method} into {out}", flush=True)
-        command = [
-            sys.executable, "-m", "qlap_cli", "compare", *args.scenarios, "--methods", method,
-            "--backend", "local", "--model", args.model, "--cache", args.cache,
-            "--out", str(out), "--timeout", str(args.timeout), "--retries", "2",
-        ]  # fmt: skip
-        if args.api_base:
-            command += ["--api-base", args.api_base]
-        done = subprocess.run(command, cwd=ROOT)
+        done = subprocess.run(compare_command(args, method, out, people), cwd=ROOT)
         print(f"{method}: exit {done.returncode}", flush=True)
 
 
-def complete_blocks(out: Path, methods: list[str]) -> list[dict]:
-    """Each rule's scenarios whose six utterances all finished ``ok``, with their rows."""
+def expected_rows(humans: set[str], seeds: int) -> int:
+    """A scenario's episodes: the paper's six utterances for the expert, one per seed for a
+    person who says their own words."""
+    return sum(UTTERANCES if h == "expert" else seeds for h in humans)
+
+
+def complete_blocks(out: Path, folders: list[str]) -> list[dict]:
+    """Each recorded folder's scenarios whose episodes all finished ``ok``, with their rows
+    (a folder is one rule, with the expert or with the robustness suite's people)."""
     blocks = []
-    for method in methods:
+    for folder in folders:
         by_scenario = defaultdict(list)
-        for row in rows(out / method):
+        for row in rows(out / folder):
             by_scenario[row["scenario"]].append(row)
+        found_rows = [r for found in by_scenario.values() for r in found]
+        if not found_rows:
+            continue
+        humans = {r["human"] for r in found_rows}
+        seeds = ROBUSTNESS_SEEDS if humans != {"expert"} else 1
+        expected = expected_rows(humans, seeds)
         done = [
             s
             for s, found in by_scenario.items()
-            if len(found) >= 6 and all(r["status"] == "ok" for r in found)
+            if len(found) >= expected and all(r["status"] == "ok" for r in found)
         ]
         if done:
             results = [
-                {k: r[k] for k in ("scenario", "utterance", "seed")} | {"nmse": float(r["nmse"])}
+                {k: r[k] for k in ("scenario", "human", "utterance", "seed")}
+                | {"nmse": float(r["nmse"])}
                 for s in done
                 for r in by_scenario[s]
             ]
-            blocks.append({"method": method, "scenarios": sorted(done), "results": results})
+            block = {"method": found_rows[0]["method"], "scenarios": sorted(done)}
+            if humans != {"expert"}:
+                block |= {"humans": sorted(humans), "seeds": seeds}
+            blocks.append(block | {"results": results})
     return blocks
 
 
@@ -116,10 +167,10 @@ def pack(args: argparse.Namespace) -> None:
     from qlap_cli import __version__
     from qlap_cli.cache import pack_replies
 
-    blocks = complete_blocks(Path(args.out), args.methods.split(","))
-    names = {"C": "driving/c", "CP": "driving/cp", "CPC-3": "driving/cpc3", "CPC-4": "driving/cpc4"}
+    folders = [*args.methods.split(","), *([ROBUSTNESS] if args.robustness else [])]
+    blocks = complete_blocks(Path(args.out), folders)
     for block in blocks:
-        block["scenarios"] = [names.get(s, s) for s in block["scenarios"]]
+        block["scenarios"] = [SCENARIO_FILES.get(s, s) for s in block["scenarios"]]
     commit = subprocess.run(
         ["git", "rev-parse", "--short", "HEAD"], capture_output=True, text=True, cwd=ROOT
     ).stdout.strip()
@@ -143,9 +194,11 @@ def replay_command(dataset: Path, block: dict, out: Path) -> list[str]:
     from qlap_cli.cache import read_packed
 
     model = read_packed(dataset)[0]["model"]
+    people = ["--human", ",".join(block["humans"]), "--seeds", str(block["seeds"])]
     return [
         "compare", *block["scenarios"], "--methods", block["method"], "--backend", "local",
         "--model", model, "--offline", "--cache", str(dataset), "--out", str(out),
+        *(people if "humans" in block else []),
     ]  # fmt: skip
 
 
@@ -176,7 +229,8 @@ def table(args: argparse.Namespace) -> None:
     lines, replayed = [], 0
     with tempfile.TemporaryDirectory() as tmp:
         # pHRI reads no words: one run over every scenario the set covers serves each rule.
-        scenarios = list(dict.fromkeys(s for block in header["grid"] for s in block["scenarios"]))
+        expert_blocks = [block for block in header["grid"] if "humans" not in block]
+        scenarios = list(dict.fromkeys(s for block in expert_blocks for s in block["scenarios"]))
         phri_out = Path(tmp) / "phri"
         phri = qlap(
             "compare", *scenarios, "--methods", "phri", "--backend", "mock",
@@ -185,7 +239,7 @@ def table(args: argparse.Namespace) -> None:
         if phri.returncode != 0:
             raise SystemExit(f"pHRI run failed:\n{phri.stderr}")
         physical = {(r["scenario"], r["utterance"]): float(r["nmse"]) for r in rows(phri_out)}
-        for block in header["grid"]:
+        for block in expert_blocks:
             real_out, mock_out = Path(tmp) / f"real-{block['method']}", Path(tmp) / "mock"
             done = qlap(*replay_command(dataset, block, real_out))
             if done.returncode != 0:
@@ -232,6 +286,115 @@ def table(args: argparse.Namespace) -> None:
     print(f"replayed {replayed} episodes offline from {dataset}")
 
 
+def run_json(*args: str) -> dict:
+    """``qlap run ARGS --json``'s result (an episode that did not finish ok stops the script)."""
+    done = qlap("run", *args, "--json")
+    if done.returncode != 0:
+        raise SystemExit(f"qlap run {' '.join(args)} failed:\n{done.stderr}")
+    return json.loads(done.stdout)
+
+
+def confidences(result: dict) -> tuple[list[float], list[float]]:
+    """The model's confidence on every feature it attended (gate ≥ 0.5) and moved (μ ≠ 0)
+    where the correction moved it too: (where μ's sign agrees with ΔΦ's, where it does not)."""
+    agree, disagree = [], []
+    for reading, dphi in zip(result["interpretations"], result["dphi_per_update"], strict=False):
+        if not reading:
+            continue
+        for name, change in zip(result["features"], dphi, strict=True):
+            mu = reading["mu"].get(name, 0.0)
+            if reading["gate"].get(name, 0.0) < 0.5 or mu == 0 or abs(change) < 1e-9:
+                continue
+            (agree if (mu > 0) == (change > 0) else disagree).append(reading["confidence"][name])
+    return agree, disagree
+
+
+def episodes(block: dict, backend: list[str]) -> dict[tuple[str, str], list[dict]]:
+    """(scenario, person) → the block's episodes replayed one by one with ``backend`` (two
+    processes at a time)."""
+
+    def replay(r: dict) -> dict:
+        human = r.get("human", "expert")
+        person = ["--human", human, "--seed", str(r["seed"])]
+        words = ["--utterance", r["utterance"]] if human == "expert" else []
+        scenario = SCENARIO_FILES[r["scenario"]]
+        return run_json(scenario, "--method", block["method"], *person, *words, *backend)
+
+    out = defaultdict(list)
+    with ThreadPoolExecutor(max_workers=2) as pool:
+        for r, result in zip(block["results"], pool.map(replay, block["results"]), strict=True):
+            out[(r["scenario"], r.get("human", "expert"))].append(result)
+    return out
+
+
+def mean_text(values: list[float], digits: int = 2) -> str:
+    return f"{np.mean(values):.{digits}f} (n={len(values)})" if values else "—"
+
+
+def robustness(args: argparse.Namespace) -> None:
+    """Replay the recorded people, and QuickLAP's expert block, offline and with the mock, and
+    write into docs/local-models.md each person's NMSE, its change from the expert and the
+    model's confidence when words and hands agree and disagree. Each of a person's episodes
+    (scenario × seed) is paired with the expert's mean over the six paper utterances in that
+    scenario: the expert was recorded on the scenario's seed, and the paper layouts make the
+    next seed a copy of it in the corrected stretch."""
+    from qlap_cli.cache import read_packed
+    from qlap_cli.sweep.stats import paired
+
+    dataset = Path(args.dataset)
+    header = read_packed(dataset)[0]
+    people = next((b for b in header["grid"] if "humans" in b), None)
+    expert = next(
+        (b for b in header["grid"] if b["method"] == ROBUSTNESS_RULE and "humans" not in b), None
+    )
+    if people is None or expert is None:
+        raise SystemExit(f"{dataset}: holds no robustness block and expert {ROBUSTNESS_RULE}")
+    backends = {
+        header["model"]: [
+            "--backend", "local", "--model", header["model"], "--offline", "--cache", str(dataset),
+        ],
+        "mock": ["--backend", "mock"],
+    }  # fmt: skip
+    found = {
+        name: {**episodes(expert, backend), **episodes(people, backend)}
+        for name, backend in backends.items()
+    }
+    lines = []
+    for human in ["expert", *people["humans"]]:
+        row = [f"`{human}`"]
+        for name in backends:
+            expert_mean = {
+                sc: float(np.mean([e["nmse"] for e in group]))
+                for (sc, h), group in found[name].items()
+                if h == "expert"
+            }
+            units = [
+                (e["nmse"], expert_mean[sc])
+                for (sc, h), group in found[name].items()
+                if h == human
+                for e in group
+            ]
+            values, baseline = (list(x) for x in zip(*units, strict=True))
+            change = "" if human == "expert" else f" ({paired_cell(paired(values, baseline))})"
+            shown = [e for (s, h), group in found[name].items() if h == human for e in group]
+            agree, disagree = (sum(x, []) for x in zip(*map(confidences, shown), strict=True))
+            row += [
+                f"{np.mean(values):.4f}{change}",
+                mean_text(agree),
+                mean_text(disagree),
+            ]
+        lines.append(row)
+    header_row = ["person"]
+    for name in backends:
+        header_row += [
+            f"{name} NMSE (− expert)",
+            f"{name} confidence, μ agrees with ΔΦ",
+            f"{name} confidence, μ against ΔΦ",
+        ]
+    replace_table("real-model-robustness", markdown_table(header_row, lines))
+    print(f"replayed {sum(len(g) for g in found[header['model']].values())} episodes offline")
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     steps = parser.add_subparsers(dest="step", required=True)
@@ -243,11 +406,15 @@ def main() -> None:
     rec.add_argument("--methods", default=",".join(LANGUAGE_RULES))
     rec.add_argument("--scenarios", nargs="+", default=SCENARIOS)
     rec.add_argument("--timeout", type=float, default=900)
+    rec.add_argument(
+        "--robustness", action="store_true", help="also QuickLAP with the suite's people"
+    )
     pk = steps.add_parser("pack", help="pack the recorded replies into one file")
     pk.add_argument("--model", required=True)
     pk.add_argument("--cache", required=True)
     pk.add_argument("--out", required=True)
     pk.add_argument("--methods", default=",".join(LANGUAGE_RULES))
+    pk.add_argument("--robustness", action="store_true", help="also the people's block")
     pk.add_argument("--gguf", required=True, help="the model file (its sha256 is recorded)")
     pk.add_argument("--server", required=True, help="the server and its settings, as text")
     pk.add_argument("--to", required=True)
@@ -255,8 +422,13 @@ def main() -> None:
     pk.add_argument("--earlier-keys", help="a file of reply keys (one a line) it answered")
     tb = steps.add_parser("table", help="replay a packed set offline and write the docs table")
     tb.add_argument("dataset")
+    rb = steps.add_parser(
+        "robustness", help="replay the recorded people offline and write the docs table"
+    )
+    rb.add_argument("dataset")
     args = parser.parse_args()
-    {"record": record, "pack": pack, "table": table}[args.step](args)
+    steps = {"record": record, "pack": pack, "table": table, "robustness": robustness}
+    steps[args.step](args)
 
 
 if __name__ == "__main__":

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import csv
 import json
 import subprocess
 import sys
@@ -11,17 +10,19 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from readme_tables import mean_sem
+from readme_tables import mean_ci, mean_sem
+
+from qlap_cli.sweep.results import RESULTS, read_results
 
 #: Where summary.json keeps each metric's standard error.
 SEM = {"nmse": "sem", "replay_regret": "replay_regret_sem"}
-DIGITS = {"nmse": 4, "replay_regret": 1}
+DIGITS = {"nmse": 4, "replay_regret": 1, "replay_regret_direction": 1}
 
 
 @dataclass
 class Sweep:
     summary: dict[str, Any]
-    rows: list[dict[str, str]]
+    rows: list[dict[str, Any]]
     wall_s: float
     ran: str  # compare's own "N episodes run, M already done" line
 
@@ -38,6 +39,10 @@ class Sweep:
             return "—"
         return mean_sem(c[metric], c[SEM[metric]], DIGITS[metric])
 
+    def interval(self, scenario: str, method: str, overrides: str, metric: str) -> str:
+        """A cell's ``metric`` as ``mean [95 % CI] n distinct`` (``—`` if it did not run)."""
+        return cell_interval(self.cell(scenario, method, overrides), metric)
+
     def best(self, scenario: str, method: str, metric: str, skip: tuple[str, ...] = ()):
         """The ``overrides`` of ``method``'s lowest ``metric`` in ``scenario``, ``skip`` aside."""
         cells = [
@@ -51,19 +56,34 @@ class Sweep:
         return min(cells, key=lambda c: c[metric])["overrides"]
 
 
+def cell_interval(cell: dict[str, Any] | None, metric: str) -> str:
+    """``cell``'s ``metric``, its bootstrap interval and effective n, as the tables show them."""
+    if cell is None:
+        return "—"
+    prefix = "" if metric == "nmse" else f"{metric}_"
+    return mean_ci(cell[metric], cell[f"{prefix}ci"], cell[f"{prefix}n_effective"], DIGITS[metric])
+
+
+#: The ``compare`` options that ``report`` takes too: how the tables are tuned and paired.
+REPORT_OPTIONS = ("--tune-by", "--tune-on", "--against")
+
+
 def run_compare(args: list[str], out: Path, *, report_only: bool = False) -> Sweep:
     """``qlap compare ARGS --out OUT --json`` (resuming whatever OUT already holds), or with
-    ``report_only`` ``qlap report OUT --json`` (the rows OUT holds, nothing run)."""
+    ``report_only`` ``qlap report OUT --json`` with ARGS' table options (the rows OUT holds,
+    nothing run)."""
     cmd = [sys.executable, "-m", "qlap_cli", "compare", *args, "--out", str(out), "--json"]
     if report_only:
-        cmd = [sys.executable, "-m", "qlap_cli", "report", str(out), "--json"]
+        pairs = zip(args, args[1:], strict=False)
+        kept = [x for option, value in pairs if option in REPORT_OPTIONS for x in (option, value)]
+        cmd = [sys.executable, "-m", "qlap_cli", "report", str(out), *kept, "--json"]
     started = time.perf_counter()
     done = subprocess.run(cmd, capture_output=True, text=True)
     wall = time.perf_counter() - started
     if done.returncode != 0:
         sys.exit(f"compare failed:\n{done.stderr[-2000:]}")
-    with open(out / "results.csv", newline="", encoding="utf-8") as handle:
-        rows = list(csv.DictReader(handle))
+    # read_results: numbers parsed, and a rerun's row in place of the one it replaced.
+    rows = read_results(out / RESULTS)
     ran = next((line for line in done.stderr.splitlines() if " run, " in line), "report only")
     return Sweep(json.loads(done.stdout), rows, wall, ran.split("→")[0].strip())
 

@@ -17,6 +17,11 @@ from qlap_cli.cli import app
 
 pytestmark = [pytest.mark.driving, pytest.mark.llm]
 
+
+def unit(row: dict) -> tuple[str, str, str, str]:
+    return row["scenario"], row.get("human", "expert"), row["utterance"], str(row["seed"])
+
+
 SETS = sorted((Path(__file__).parents[1] / "datasets" / "real-models").glob("*.jsonl.gz"))
 
 
@@ -29,18 +34,20 @@ def test_the_offline_replay_gives_the_recorded_numbers(dataset, tmp_path):
     header, replies = read_packed(dataset)
     assert header["weights"]["sha256"] and header["grid"], "the set says what it holds"
     for block in header["grid"]:
-        out = tmp_path / block["method"]
+        out = tmp_path / f"{block['method']}-{'-'.join(block.get('humans', ['expert']))}"
         args = [
             "compare", *block["scenarios"], "--methods", block["method"],
             "--backend", "local", "--model", header["model"],
             "--offline", "--cache", str(dataset), "--out", str(out),
         ]  # fmt: skip
+        if "humans" in block:  # the robustness suite's people, on their seeds
+            args += ["--human", ",".join(block["humans"]), "--seeds", str(block["seeds"])]
         result = CliRunner().invoke(app, args)
         assert result.exit_code == 0, result.output
         csv.field_size_limit(sys.maxsize)
         with (out / "results.csv").open(newline="", encoding="utf-8") as f:
-            got = {(r["scenario"], r["utterance"]): r for r in csv.DictReader(f)}
-        recorded = {(r["scenario"], r["utterance"]): r["nmse"] for r in block["results"]}
+            got = {unit(r): r for r in csv.DictReader(f)}
+        recorded = {unit(r): r["nmse"] for r in block["results"]}
         assert set(got) == set(recorded)
         for key, nmse in recorded.items():
             assert got[key]["status"] == "ok"

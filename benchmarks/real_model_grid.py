@@ -294,19 +294,34 @@ def run_json(*args: str) -> dict:
     return json.loads(done.stdout)
 
 
-def confidences(result: dict) -> tuple[list[float], list[float]]:
-    """The model's confidence on every feature it attended (gate ≥ 0.5) and moved (μ ≠ 0)
-    where the correction moved it too: (where μ's sign agrees with ΔΦ's, where it does not)."""
-    agree, disagree = [], []
+#: A feature the correction moved: |ΔΦ_i| at least this share of the largest |ΔΦ_j|
+#: (smaller changes are side effects whose sign says nothing about what the hands meant).
+MOVED = 0.1
+
+
+#: How a shifted feature's reading relates to the correction, in the table's column order.
+RELATIONS = ("agrees", "against", "unmoved")
+
+
+def confidences(result: dict) -> dict[str, list[float]]:
+    """The model's confidence on every feature it attended (gate ≥ 0.5) and shifted (μ ≠ 0),
+    by how the correction moved that feature: ``agrees`` (ΔΦ's sign is μ's), ``against``
+    (the opposite sign), ``unmoved`` (the hands did not move it, :data:`MOVED`)."""
+    found: dict[str, list[float]] = {relation: [] for relation in RELATIONS}
     for reading, dphi in zip(result["interpretations"], result["dphi_per_update"], strict=False):
         if not reading:
             continue
+        largest = max(abs(x) for x in dphi)
         for name, change in zip(result["features"], dphi, strict=True):
             mu = reading["mu"].get(name, 0.0)
-            if reading["gate"].get(name, 0.0) < 0.5 or mu == 0 or abs(change) < 1e-9:
+            if reading["gate"].get(name, 0.0) < 0.5 or mu == 0:
                 continue
-            (agree if (mu > 0) == (change > 0) else disagree).append(reading["confidence"][name])
-    return agree, disagree
+            if abs(change) < MOVED * largest:
+                relation = "unmoved"
+            else:
+                relation = "agrees" if (mu > 0) == (change > 0) else "against"
+            found[relation].append(reading["confidence"][name])
+    return found
 
 
 def episodes(block: dict, backend: list[str]) -> dict[tuple[str, str], list[dict]]:
@@ -377,19 +392,19 @@ def robustness(args: argparse.Namespace) -> None:
             values, baseline = (list(x) for x in zip(*units, strict=True))
             change = "" if human == "expert" else f" ({paired_cell(paired(values, baseline))})"
             shown = [e for (s, h), group in found[name].items() if h == human for e in group]
-            agree, disagree = (sum(x, []) for x in zip(*map(confidences, shown), strict=True))
+            readings = [confidences(e) for e in shown]
             row += [
                 f"{np.mean(values):.4f}{change}",
-                mean_text(agree),
-                mean_text(disagree),
+                *(mean_text(sum((r[k] for r in readings), [])) for k in RELATIONS),
             ]
         lines.append(row)
     header_row = ["person"]
     for name in backends:
         header_row += [
             f"{name} NMSE (− expert)",
-            f"{name} confidence, μ agrees with ΔΦ",
-            f"{name} confidence, μ against ΔΦ",
+            f"{name} confidence: μ agrees with ΔΦ",
+            f"{name}: μ against ΔΦ",
+            f"{name}: feature ΔΦ did not move",
         ]
     replace_table("real-model-robustness", markdown_table(header_row, lines))
     print(f"replayed {sum(len(g) for g in found[header['model']].values())} episodes offline")

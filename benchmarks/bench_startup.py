@@ -42,10 +42,12 @@ def heavy_imports() -> list[str]:
         "import sys; sys.argv = ['qlap', '--help']\n"
         "from qlap_cli.cli import main\n"
         "try:\n    main()\nexcept SystemExit:\n    pass\n"
-        f"print(','.join(m for m in {HEAVY!r} if m in sys.modules), file=sys.stderr)"
+        f"print('heavy:' + ','.join(m for m in {HEAVY!r} if m in sys.modules), file=sys.stderr)"
     )
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True)
-    return [m for m in done.stderr.strip().splitlines()[-1].split(",") if m]
+    # Prefixed, so that the line is there when nothing heavy was imported too.
+    last = done.stderr.strip().splitlines()[-1]
+    return [m for m in last.removeprefix("heavy:").split(",") if m]
 
 
 def main() -> None:

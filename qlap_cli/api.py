@@ -22,6 +22,7 @@ if TYPE_CHECKING:  # what the lazy table below loads, spelled out for type check
 EXPORTS: dict[str, str] = {
     # Hooks and errors: every plugin.
     "hookimpl": "qlap_cli.hookspecs:hookimpl",
+    "Deferred": "qlap_cli.registry:Deferred",
     "QlapError": "qlap_cli.errors:QlapError",
     "ScenarioError": "qlap_cli.errors:ScenarioError",
     "PluginError": "qlap_cli.errors:PluginError",

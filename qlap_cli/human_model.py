@@ -6,14 +6,16 @@ from __future__ import annotations
 
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-import numpy as np
-
-from qlap_cli.domain import Domain
-from qlap_cli.episode import Person, SimulatedExpert
-from qlap_cli.scenario import Scenario
 from qlap_cli.updaters import Param
+
+if TYPE_CHECKING:  # registering a model imports no numpy; an episode brings these
+    import numpy as np
+
+    from qlap_cli.domain import Domain
+    from qlap_cli.episode import Person, SimulatedExpert
+    from qlap_cli.scenario import Scenario
 
 
 @dataclass(frozen=True)
@@ -30,6 +32,8 @@ class HumanContext:
     def expert(self, windows: Sequence[tuple[int, int]] | None = None) -> SimulatedExpert:
         """The paper's simulated expert of this episode: the scenario's demonstrator weights,
         its correction windows (or ``windows``), saying the run's utterance."""
+        from qlap_cli.episode import SimulatedExpert  # numpy: imported when an episode runs
+
         episode = self.scenario.episode
         return SimulatedExpert(
             self.domain,

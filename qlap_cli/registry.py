@@ -1,11 +1,14 @@
 """Named things plugins register (domains, language backends, rules, scenarios), loaded lazily.
 
 A plugin hands the core either an object or a ``"module:attr"`` string; strings are imported on
-first use, so listing plugins never imports a simulator or a network client.
+first use, so listing plugins never imports a simulator or a network client. An object a plugin
+registers eagerly (a rule, a human model: their parameters are checked at registration) names
+the function that does the work as a :class:`Deferred`, imported when it is first called.
 """
 
 from __future__ import annotations
 
+import functools
 import importlib
 from collections.abc import Callable, Iterator, Mapping
 from dataclasses import dataclass, field
@@ -52,6 +55,36 @@ class Entry:
             return getattr(module, attr)
         except AttributeError:
             raise PluginError(f"{where}, but {module_name} has no '{attr}'") from None
+
+
+@dataclass(frozen=True)
+class Deferred:
+    """The function ``"module:attr"``, imported at its first call.
+
+    ``Updater("phri", Deferred("my_rules.updates:phri"))`` registers a rule whose maths (numpy,
+    a simulator) loads only when an episode updates with it, so registering costs ``qlap
+    --help`` nothing. It reports the target's module as its own (``__module__``), which is
+    what a sweep's code fingerprint reads.
+    """
+
+    target: str
+
+    def __post_init__(self) -> None:
+        module, colon, attr = self.target.partition(":")
+        if not (module and colon and attr):
+            raise ValueError(f"Deferred({self.target!r}): name a function as 'module:attr'")
+        object.__setattr__(self, "__module__", module)
+        object.__setattr__(self, "__name__", attr)
+        object.__setattr__(self, "__qualname__", attr)
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return _imported(self.target)(*args, **kwargs)
+
+
+@functools.cache
+def _imported(target: str) -> Callable[..., Any]:
+    module, _, attr = target.partition(":")
+    return getattr(importlib.import_module(module), attr)
 
 
 #: Checks a loaded object against its entry; returns what is wrong, or ``None``.

@@ -1,16 +1,22 @@
 """The interface of a learning rule: which language it needs, its parameters, and its pure
-update function."""
+update function.
+
+Declaring a rule is plain data: this module imports no numpy, so registering rules costs
+``qlap --help`` nothing (the arrays and the scenario types are named only in annotations).
+"""
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
-import numpy as np
+if TYPE_CHECKING:
+    import numpy as np
 
-from qlap_cli.interpretation import Interpretation
-from qlap_cli.scenario import LearningParams
+    from qlap_cli.interpretation import Interpretation
+    from qlap_cli.scenario import LearningParams
 
 #: What a rule needs from the language backend.
 NO_LANGUAGE = "none"

@@ -134,7 +134,7 @@ def test_the_fingerprint_follows_rules_backends_and_plugin_versions(monkeypatch)
         m
         for fn in provenance._functions(rules.scaled("quicklap", 0.5, name="h").delta)
         for m in provenance._modules_of(fn)
-    } == {"qlap_cli.rules", "qlap_updaters"}
+    } == {"qlap_cli.rules", "qlap_updaters.updates"}
     # Upgrading the domain's plugin changes it too.
     from dataclasses import replace
 

@@ -4,7 +4,7 @@ only for the gymnasium environment and pictures)."""
 from __future__ import annotations
 
 from qlap_cli.api import hookimpl
-from qlap_driving.world import FEATURES
+from qlap_driving.feature_names import FEATURES
 
 
 @hookimpl

@@ -16,15 +16,7 @@ from typing import Any
 import numpy as np
 
 from qlap_cli.api import ErrorFactory, FieldReader, short
-
-FEATURES = (
-    "speed_desirability",
-    "lane_alignment",
-    "off_road",
-    "cone_distance",
-    "car_distance",
-    "puddle_distance",
-)
+from qlap_driving.feature_names import FEATURES
 
 # Hard-coded object sizes of the authors' CarWorld: [w, h]; w is the x-extent of cones and
 # puddles, and the length (along the heading) of a car.

@@ -7,7 +7,7 @@ is built (``pip install -e ".[robot]"``).
 from __future__ import annotations
 
 from qlap_cli.api import hookimpl
-from qlap_robosuite.config import FEATURES
+from qlap_robosuite.feature_names import FEATURES
 
 
 @hookimpl

@@ -13,16 +13,7 @@ from dataclasses import dataclass, field, fields
 from typing import Any
 
 from qlap_cli.api import ErrorFactory, FieldReader
-
-FEATURES = (
-    "green_clearance",
-    "velocity",
-    "collision_safety",
-    "joint_safety",
-    "block_to_target_zone",
-    "zone_c_clearance",
-    "height_maintain",
-)
+from qlap_robosuite.feature_names import FEATURES
 
 TABLE_TOP = 0.8  # robosuite's TableArena default table_offset z
 TABLE_HALF = 0.4  # half of the 0.8 m x 0.8 m table

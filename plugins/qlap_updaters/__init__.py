@@ -2,10 +2,7 @@
 
 from __future__ import annotations
 
-import numpy as np
-
-from qlap_cli.api import ATTENTION, FULL, Param, UpdateInputs, Updater, hookimpl
-from qlap_updaters import rules
+from qlap_cli.api import ATTENTION, FULL, Deferred, Param, Updater, hookimpl
 
 # The ``learning:`` parameters of the rules below (paper Appendix A defaults). Rules that share
 # one declare the same Param, so a scenario sets it once for all of them.
@@ -34,64 +31,22 @@ QUICKLAP_PARAMS = (ALPHA, K, EPS_PRIOR, EPS_VAR, P, CAP)
 REFERENCE_PARAMS = (ALPHA, K, P, REFERENCE_EPS)
 
 
-def _map_params(x: UpdateInputs) -> dict[str, float]:
-    p = x.params
-    return {"alpha": p.alpha, "k": p.k, "eps_prior": p.eps_prior, "eps_var": p.eps_var, "p": p.p}
-
-
-def _phri(x: UpdateInputs) -> np.ndarray:
-    return rules.phri(x.dphi, x.params.rate("phri"))
-
-
-def _masked(x: UpdateInputs) -> np.ndarray:
-    return rules.masked(x.dphi, x.interpretation.gate, x.params.rate("masked"), x.params.eps_prior)
-
-
-def _language_only(x: UpdateInputs) -> np.ndarray:
-    i = x.interpretation
-    return rules.language_only(
-        i.gate, i.confidence, i.mu, dphi=x.dphi, cap=x.params.cap, **_map_params(x)
-    )
-
-
-def _quicklap(x: UpdateInputs) -> np.ndarray:
-    i = x.interpretation
-    return rules.quicklap(x.dphi, i.gate, i.confidence, i.mu, cap=x.params.cap, **_map_params(x))
-
-
-def _quicklap_terms(x: UpdateInputs) -> dict[str, np.ndarray]:
-    """What ``qlap parse`` shows of QuickLAP's step: μ capped, and the weights of ΔΦ and μ."""
-    i = x.interpretation
-    w_phi, w_mu = rules.fusion_weights(i.gate, i.confidence, **_map_params(x))
-    return {"mu_capped": rules.cap_mu(i.mu, x.dphi, x.params.cap), "w_phi": w_phi, "w_mu": w_mu}
-
-
-def _reference_params(x: UpdateInputs) -> dict[str, float]:
-    p = x.params
-    return {"alpha": p.alpha, "k": p.k, "eps": p.reference_eps, "p": p.p}
-
-
-def _quicklap_reference(x: UpdateInputs) -> np.ndarray:
-    i = x.interpretation
-    return rules.quicklap_reference(x.dphi, i.gate, i.confidence, i.mu, **_reference_params(x))
-
-
-def _language_only_reference(x: UpdateInputs) -> np.ndarray:
-    i = x.interpretation
-    return rules.language_only_reference(i.gate, i.confidence, i.mu, **_reference_params(x))
-
-
-def _oracle(x: UpdateInputs) -> np.ndarray:
-    return x.ground_truth - x.theta
+def _update(name: str) -> Deferred:
+    """The update ``name`` of :mod:`qlap_updaters.updates`: numpy loads when a rule first
+    updates, so registering the rules costs ``qlap --help`` nothing."""
+    return Deferred(f"qlap_updaters.updates:{name}")
 
 
 UPDATERS = (
     Updater(
-        "phri", _phri, description="physical only: Δθ = lr·ΔΦ (learning.lr.phri)", params=(ALPHA,)
+        "phri",
+        _update("phri"),
+        description="physical only: Δθ = lr·ΔΦ (learning.lr.phri)",
+        params=(ALPHA,),
     ),
     Updater(
         "masked",
-        _masked,
+        _update("masked"),
         language=ATTENTION,
         description="pHRI gated by LM_att: Δθ_i = α(r_i+ε_prior)ΔΦ_i (learning.lr.masked "
         "replaces α)",
@@ -99,23 +54,23 @@ UPDATERS = (
     ),
     Updater(
         "language-only",
-        _language_only,
+        _update("language_only"),
         language=FULL,
         description="QuickLAP without the physical term: Δθ_i = capped μ_i/(Λ_iσ²_i+1)",
         params=QUICKLAP_PARAMS,
-        explain=_quicklap_terms,
+        explain=_update("quicklap_terms"),
     ),
     Updater(
         "quicklap",
-        _quicklap,
+        _update("quicklap"),
         language=FULL,
         description="QuickLAP MAP update: Δθ_i = (σ²_iΔΦ_i + capped μ_i)/(Λ_iσ²_i+1)",
         params=QUICKLAP_PARAMS,
-        explain=_quicklap_terms,
+        explain=_update("quicklap_terms"),
     ),
     Updater(
         "no-context",
-        _language_only,
+        _update("language_only"),
         language=FULL,
         context=False,
         show_weights=False,
@@ -125,14 +80,14 @@ UPDATERS = (
     ),
     Updater(
         "quicklap-reference",
-        _quicklap_reference,
+        _update("quicklap_reference"),
         language=FULL,
         description="the authors' code: Δθ = r⊙(w_φΔΦ + w_μμ), 0/1 gate, no cap",
         params=REFERENCE_PARAMS,
     ),
     Updater(
         "language-only-reference",
-        _language_only_reference,
+        _update("language_only_reference"),
         language=FULL,
         description="the authors' language-only code: Δθ = r⊙w_μμ, 0/1 gate, no cap",
         uses_dphi=False,
@@ -140,7 +95,7 @@ UPDATERS = (
     ),
     Updater(
         "no-context-reference",
-        _language_only_reference,
+        _update("language_only_reference"),
         language=FULL,
         context=False,
         description="the authors' no-context code: language-only-reference, the interpreter "
@@ -150,7 +105,7 @@ UPDATERS = (
     ),
     Updater(
         "oracle",
-        _oracle,
+        _update("oracle"),
         description="sets θ to the scenario's ground truth at the first update",
         uses_dphi=False,
     ),

@@ -15,7 +15,6 @@ from qlap_cli.api import (
     make_console,
     user_errors,
 )
-from qlap_study.events import interrupts_as_keyboard
 from qlap_study.options import JoystickAxesOpt
 
 
@@ -64,6 +63,7 @@ def study_run_command(
     Method names stay hidden; a rerun resumes where the participant stopped."""
     from qlap_cli.api import get_rule, load_scenario
     from qlap_study import play
+    from qlap_study.events import interrupts_as_keyboard
     from qlap_study.study import protocol
     from qlap_study.study.plan import load_plan
     from qlap_study.study.questionnaire import terminal_ask

@@ -250,9 +250,16 @@ import signal, time
 from qlap_cli import interrupts
 signal.signal(signal.SIGINT, interrupts.interrupt_once)
 print("ready", flush=True)
+
+
+def work():  # the interrupt may land anywhere in here, the loop's back-edge included
+    while True:
+        time.sleep(0.01)
+
+
 while True:
     try:
-        time.sleep(0.01)
+        work()
     except KeyboardInterrupt:  # a library that swallows it, as llvmlite's callbacks do
         print("swallowed", flush=True)
 """

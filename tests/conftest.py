@@ -27,9 +27,15 @@ def _isolated_env(monkeypatch, tmp_path):
         "QLAP_LLM_RETRIES",
     ):
         monkeypatch.delenv(var, raising=False)
-    from qlap_litellm.backend import forget_endpoints  # litellm itself is imported lazily
 
-    forget_endpoints()
+
+@pytest.fixture(autouse=True)
+def _fresh_litellm_state():
+    # Each test starts on its own port, which the system may hand out again: nothing learnt
+    # about an earlier server (reply dialect, probe, failures) carries over.
+    from qlap_litellm.state import STATE  # litellm itself is imported lazily
+
+    STATE.reset()
 
 
 @pytest.fixture

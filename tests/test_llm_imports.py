@@ -54,10 +54,10 @@ def test_commands_without_a_network_backend_or_a_window_import_neither(args):
 
 def test_both_backends_are_registered_lazily_with_the_llm_extra():
     registry = plugins.backends()
-    for name, cls in (("openai", "OpenAIBackend"), ("local", "LocalBackend")):
+    for name, target in (("openai", "hosted:OpenAIBackend"), ("local", "local:LocalBackend")):
         entry = registry.get(name)
         assert entry.plugin == "qlap_litellm" and entry.extra == "llm"
-        assert entry.target == f"qlap_litellm.backend:{cls}"
+        assert entry.target == f"qlap_litellm.{target}"
 
 
 @pytest.mark.parametrize("backend", ["openai", "local"])
@@ -73,6 +73,7 @@ def test_without_litellm_the_error_names_the_extra(backend):
 
 
 def test_backends_declare_that_they_use_the_network():
-    from qlap_litellm.backend import LocalBackend, OpenAIBackend
+    from qlap_litellm.hosted import OpenAIBackend
+    from qlap_litellm.local import LocalBackend
 
     assert OpenAIBackend.network is True and LocalBackend.network is True

@@ -9,13 +9,13 @@ from qlap_cli.api import hookimpl
 def register_llm_backends(register):
     register(
         "openai",
-        "qlap_litellm.backend:OpenAIBackend",
+        "qlap_litellm.hosted:OpenAIBackend",
         extra="llm",
         description="any litellm model (default gpt-4o); key from OPENAI_API_KEY or qlap keys",
     )
     register(
         "local",
-        "qlap_litellm.backend:LocalBackend",
+        "qlap_litellm.local:LocalBackend",
         extra="llm",
         description="an OpenAI-compatible server (default Ollama at http://127.0.0.1:11434/v1)",
     )

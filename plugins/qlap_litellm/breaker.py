@@ -6,14 +6,14 @@ fail at once, so the remaining corrections fall back and their rows are marked `
 quickly; a rerun retries them. After :data:`COOLDOWN_S` one attempt is let through again, and
 a success closes the breaker.
 
-State lives in the process: in a sweep, each worker process counts its own failures, so at
-most (workers × N) attempts fail before every worker stops calling. Workers run in parallel,
-so that costs no more wall time than one worker's N.
+Every litellm backend of a process shares one breaker, ``qlap_litellm.state.STATE.breaker``.
+In a sweep, each worker process counts its own failures, so at most (workers × N) attempts
+fail before every worker stops calling. Workers run in parallel, so that costs no more wall
+time than one worker's N.
 """
 
 from __future__ import annotations
 
-import os
 import threading
 import time
 from dataclasses import dataclass
@@ -69,13 +69,11 @@ class CircuitBreaker:
         with self._lock:
             self._states.pop(endpoint, None)
 
-    def _reset_lock(self) -> None:
+    def reset(self) -> None:
+        """Forget every endpoint's failures."""
+        with self._lock:
+            self._states.clear()
+
+    def after_fork(self) -> None:
+        """A forked worker keeps what its parent learnt, but not a lock another thread held."""
         self._lock = threading.Lock()
-
-
-#: The breaker every litellm backend in this process shares.
-BREAKER = CircuitBreaker()
-
-if hasattr(os, "register_at_fork"):
-    # A forked worker keeps what its parent learnt, but not a lock another thread held.
-    os.register_at_fork(after_in_child=BREAKER._reset_lock)

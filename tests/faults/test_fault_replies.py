@@ -116,7 +116,8 @@ def test_a_200_that_is_not_a_chat_completion_is_named_for_what_it_is(server, bod
 
 
 def test_an_error_never_carries_litellm_s_traceback_or_a_local_path(tmp_path):
-    from qlap_litellm.backend import LocalBackend
+    from qlap_litellm.failures import explain
+    from qlap_litellm.local import LocalBackend
 
     backend = LocalBackend(model="m", api_base="http://127.0.0.1:9/v1", offline=True,
                            cache_dir=tmp_path)  # fmt: skip
@@ -125,7 +126,7 @@ def test_an_error_never_carries_litellm_s_traceback_or_a_local_path(tmp_path):
         'recent call last):\n  File "/root/.pyenv/versions/3.11.7/lib/python3.11/site-packages/'
         'litellm/main.py", line 1234, in completion\n    raise err'
     )
-    line = backend._explain(error, 2)
+    line = explain(backend, error, 2)
     assert line == (
         "local backend: http://127.0.0.1:9/v1 failed (RuntimeError) after 2 attempts: the "
         "server said no"

@@ -194,11 +194,13 @@ def replay_command(dataset: Path, block: dict, out: Path) -> list[str]:
     from qlap_cli.cache import read_packed
 
     model = read_packed(dataset)[0]["model"]
-    people = ["--human", ",".join(block["humans"]), "--seeds", str(block["seeds"])]
+    people = []
+    if "humans" in block:
+        people = ["--human", ",".join(block["humans"]), "--seeds", str(block["seeds"])]
     return [
         "compare", *block["scenarios"], "--methods", block["method"], "--backend", "local",
         "--model", model, "--offline", "--cache", str(dataset), "--out", str(out),
-        *(people if "humans" in block else []),
+        *people,
     ]  # fmt: skip
 
 

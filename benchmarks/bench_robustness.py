@@ -26,6 +26,7 @@ from collections import defaultdict
 from pathlib import Path
 
 import numpy as np
+from bench_compare import scenario_files
 from readme_tables import ROOT, markdown_table, replace_table
 from sweeps import Sweep, run_compare
 
@@ -45,7 +46,7 @@ HUMANS = (
 METHODS = ("phri", "language-only", "quicklap")
 NAMES = {"phri": "pHRI", "language-only": "Language-only", "quicklap": "QuickLAP"}
 DOMAINS = {
-    "driving": sorted(str(p) for p in (ROOT / "scenarios" / "driving").glob("*.yaml")),
+    "driving": scenario_files(),
     "two_block": [str(ROOT / "scenarios" / "robosuite" / "two_block.yaml")],
 }
 METRICS = {"nmse": ("NMSE", 4), "replay_regret": ("replay regret", 1)}

@@ -27,7 +27,6 @@ http://127.0.0.1:11434/v1, lets the replay command leave `--api-base` out.
 from __future__ import annotations
 
 import argparse
-import csv
 import hashlib
 import json
 import subprocess
@@ -47,12 +46,7 @@ from readme_tables import markdown_table, replace_table  # noqa: E402
 
 SCENARIOS = ["driving/c", "driving/cp", "driving/cpc3", "driving/cpc4"]
 #: A results row's scenario name → the name `qlap` takes.
-SCENARIO_FILES = {
-    "C": "driving/c",
-    "CP": "driving/cp",
-    "CPC-3": "driving/cpc3",
-    "CPC-4": "driving/cpc4",
-}
+SCENARIO_FILES = dict(zip(("C", "CP", "CPC-3", "CPC-4"), SCENARIOS, strict=True))
 LANGUAGE_RULES = ["quicklap", "masked", "language-only", "no-context"]
 #: Each driving scenario file lists the paper's six utterances.
 UTTERANCES = 6
@@ -73,13 +67,11 @@ def qlap(*args: str) -> subprocess.CompletedProcess:
     )
 
 
-def rows(folder: Path) -> list[dict[str, str]]:
-    path = folder / "results.csv"
-    if not path.exists():
-        return []
-    csv.field_size_limit(sys.maxsize)
-    with path.open(newline="", encoding="utf-8") as f:
-        return list(csv.DictReader(f))
+def rows(folder: Path) -> list[dict]:
+    """``folder``'s results (numbers parsed; a rerun's row in place of the one it replaced)."""
+    from qlap_cli.sweep.results import RESULTS, read_results
+
+    return read_results(folder / RESULTS)
 
 
 def compare_command(args: argparse.Namespace, method: str, out: Path, people: bool) -> list[str]:
@@ -313,12 +305,12 @@ def confidences(result: dict) -> dict[str, list[float]]:
     for reading, dphi in zip(result["interpretations"], result["dphi_per_update"], strict=False):
         if not reading:
             continue
-        largest = max(abs(x) for x in dphi)
+        largest = max(abs(x) for x in dphi)  # 0: a correction that moved nothing
         for name, change in zip(result["features"], dphi, strict=True):
             mu = reading["mu"].get(name, 0.0)
             if reading["gate"].get(name, 0.0) < 0.5 or mu == 0:
                 continue
-            if abs(change) < MOVED * largest:
+            if largest == 0 or abs(change) < MOVED * largest:
                 relation = "unmoved"
             else:
                 relation = "agrees" if (mu > 0) == (change > 0) else "against"
@@ -327,8 +319,8 @@ def confidences(result: dict) -> dict[str, list[float]]:
 
 
 def episodes(block: dict, backend: list[str]) -> dict[tuple[str, str], list[dict]]:
-    """(scenario, person) → the block's episodes replayed one by one with ``backend`` (two
-    processes at a time)."""
+    """(scenario, person) → the block's episodes, each replayed by its own ``qlap run`` with
+    ``backend`` (two at a time)."""
 
     def replay(r: dict) -> dict:
         human = r.get("human", "expert")
@@ -376,25 +368,23 @@ def robustness(args: argparse.Namespace) -> None:
         name: {**episodes(expert, backend), **episodes(people, backend)}
         for name, backend in backends.items()
     }
+    expert_mean = {
+        name: {
+            sc: float(np.mean([e["nmse"] for e in group]))
+            for (sc, h), group in by_person.items()
+            if h == "expert"
+        }
+        for name, by_person in found.items()
+    }
     lines = []
     for human in ["expert", *people["humans"]]:
         row = [f"`{human}`"]
-        for name in backends:
-            expert_mean = {
-                sc: float(np.mean([e["nmse"] for e in group]))
-                for (sc, h), group in found[name].items()
-                if h == "expert"
-            }
-            units = [
-                (e["nmse"], expert_mean[sc])
-                for (sc, h), group in found[name].items()
-                if h == human
-                for e in group
-            ]
-            values, baseline = (list(x) for x in zip(*units, strict=True))
+        for name, by_person in found.items():
+            mine = [(sc, e) for (sc, h), group in by_person.items() if h == human for e in group]
+            values = [e["nmse"] for _, e in mine]
+            baseline = [expert_mean[name][sc] for sc, _ in mine]
             change = "" if human == "expert" else f" ({paired_cell(paired(values, baseline))})"
-            shown = [e for (s, h), group in found[name].items() if h == human for e in group]
-            readings = [confidences(e) for e in shown]
+            readings = [confidences(e) for _, e in mine]
             row += [
                 f"{np.mean(values):.4f}{change}",
                 *(mean_text(sum((r[k] for r in readings), [])) for k in RELATIONS),
